@@ -1,0 +1,70 @@
+cmake_minimum_required(VERSION 3.16)
+project(voom VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Opt-in only: Debian's Ceres is built without -march=native, and mixing Eigen
+# alignment assumptions across that boundary is a known source of crashes.
+option(VOOM_NATIVE "Build with -march=native (not portable, see README)" OFF)
+option(VOOM_BUILD_TESTS "Build the gtest suite" ON)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(VOOM_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+find_package(Ceres REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+# A module is a static library built from src/<name>/*.cpp (or <name>/*.cpp for
+# the top-level export/ and viewer/ folders) with public headers in include/.
+function(voom_module name dir)
+  file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
+  if(NOT _srcs)
+    # A module that has no sources yet still links.
+    set(_srcs ${CMAKE_CURRENT_BINARY_DIR}/voom_${name}_empty.cpp)
+    file(WRITE ${_srcs} "namespace voom { void voom_${name}_empty() {} }\n")
+  endif()
+  add_library(voom_${name} STATIC ${_srcs})
+  target_include_directories(voom_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(voom_${name} PUBLIC ${ARGN})
+endfunction()
+
+voom_module(core src/core Eigen3::Eigen opencv_core spdlog::spdlog Threads::Threads)
+voom_module(io src/io voom_core opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json)
+voom_module(eval src/eval voom_io)
+voom_module(objects src/objects voom_io Ceres::ceres)
+voom_module(features src/features voom_core opencv_features2d opencv_imgproc)
+voom_module(map src/map voom_features voom_objects voom_io)
+voom_module(tracking src/tracking voom_map Ceres::ceres opencv_calib3d)
+voom_module(mapping src/mapping voom_map voom_tracking Ceres::ceres)
+voom_module(synth src/synth voom_objects voom_io opencv_imgproc)
+
+voom_module(export export voom_map)
+voom_module(viewer viewer voom_map)
+# Heavy libraries stay inside their module: PCL / OctoMap / Open3D in export/,
+# EGL / OpenGL in viewer/ (see export/CMakeLists.txt and viewer/CMakeLists.txt).
+include(export/CMakeLists.txt)
+include(viewer/CMakeLists.txt)
+
+file(GLOB VOOM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
+add_executable(voom ${VOOM_CLI_SOURCES})
+target_include_directories(voom PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(voom PRIVATE voom_eval voom_synth voom_mapping voom_tracking voom_export voom_viewer
+  CLI11::CLI11)
+
+if(VOOM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,152 @@
+#pragma once
+// System configuration: the ORB-SLAM2 / VOOM camera-file keys plus voom's own keys.
+// Each option struct lists its keys once in Visit(); loading, overriding from the
+// command line (`--set Key=Value`), writing and checking all go through that list.
+#include <string>
+#include <vector>
+
+#include "voom/core/camera.h"
+
+namespace voom {
+
+// ORB extractor (ORB-SLAM2 keys).
+struct OrbOptions {
+  int num_features = 1000;    // ORBextractor.nFeatures: features per image over all levels
+  double scale_factor = 1.2;  // ORBextractor.scaleFactor: pyramid scale between levels
+  int num_levels = 8;         // ORBextractor.nLevels
+  int initial_fast_threshold = 20;  // ORBextractor.iniThFAST
+  int min_fast_threshold = 7;       // ORBextractor.minThFAST: used in cells where the first finds none
+
+  template <class V> void Visit(V&& v) {
+    v("ORBextractor.nFeatures", num_features, false);
+    v("ORBextractor.scaleFactor", scale_factor, false);
+    v("ORBextractor.nLevels", num_levels, false);
+    v("ORBextractor.iniThFAST", initial_fast_threshold, false);
+    v("ORBextractor.minThFAST", min_fast_threshold, false);
+  }
+};
+
+// Tracking (voom keys; values from ORB-SLAM2).
+struct TrackingOptions {
+  int match_threshold_high = 100;  // Tracking.matchThHigh: Hamming distance, strict searches
+  int match_threshold_low = 50;    // Tracking.matchThLow: Hamming distance, projection searches
+  double ratio_frame = 0.9;        // Tracking.ratioFrame: best/second ratio, frame-to-frame
+  double ratio_local_map = 0.8;    // Tracking.ratioLocalMap: best/second ratio, local map search
+  double chi2_mono = 5.991;        // Tracking.chi2Mono: 2-DoF outlier threshold (95%)
+  double chi2_stereo = 7.815;      // Tracking.chi2Stereo: 3-DoF outlier threshold (95%)
+  int min_tracked_points = 30;     // Tracking.minTracked: fewer inliers after the local map = lost
+  int max_frames_between_keyframes = 0;  // Tracking.maxFrames: 0 = Camera.fps
+
+  template <class V> void Visit(V&& v) {
+    v("Tracking.matchThHigh", match_threshold_high, false);
+    v("Tracking.matchThLow", match_threshold_low, false);
+    v("Tracking.ratioFrame", ratio_frame, false);
+    v("Tracking.ratioLocalMap", ratio_local_map, false);
+    v("Tracking.chi2Mono", chi2_mono, false);
+    v("Tracking.chi2Stereo", chi2_stereo, false);
+    v("Tracking.minTracked", min_tracked_points, false);
+    v("Tracking.maxFrames", max_frames_between_keyframes, false);
+  }
+};
+
+// Local mapping and bundle adjustment.
+struct MappingOptions {
+  int ba_iterations_first = 5;    // Mapping.baIterationsFirst: before dropping outliers
+  int ba_iterations_second = 10;  // Mapping.baIterationsSecond: after dropping outliers
+  int covisible_keyframes = 10;   // Mapping.covisibleKeyframes: neighbours for triangulation/fusion
+  double keyframe_redundancy = 0.9;  // Mapping.keyframeRedundancy: cull above this fraction
+
+  template <class V> void Visit(V&& v) {
+    v("Mapping.baIterationsFirst", ba_iterations_first, false);
+    v("Mapping.baIterationsSecond", ba_iterations_second, false);
+    v("Mapping.covisibleKeyframes", covisible_keyframes, false);
+    v("Mapping.keyframeRedundancy", keyframe_redundancy, false);
+  }
+};
+
+// Object landmarks (voom keys; values from the VOOM release and DESIGN.md).
+struct ObjectOptions {
+  std::string mode = "full";          // Objects.mode: off | odometry | mapping | full
+  std::string association = "da4";    // Objects.association: da1 | da2 | da3 | da4
+  std::string observation = "m2";     // Objects.observation: m1 (box-inscribed) | m2 (contour ellipse)
+  double min_score = 0.2;             // Objects.minScore
+  double min_box_area = 300.0;        // Objects.minBoxArea: px^2
+  double max_box_area_fraction = 0.5; // Objects.maxBoxAreaFraction: of the image area
+  double duplicate_iou_same = 0.3;    // Objects.duplicateIouSame: drop duplicates of one category
+  double duplicate_iou_other = 0.6;   // Objects.duplicateIouOther: drop duplicates across categories
+  double iou_threshold = 0.3;         // Objects.iouThreshold: DA1-DA3
+  double nwd_constant = 10.0;         // Objects.nwdConstant: C in exp(-W2 / C), pixels
+  double nwd_threshold = 0.005;       // Objects.nwdThreshold: DA4 acceptance
+  int min_points_new_object = 5;      // Objects.minPointsNew: map points inside a detection to create
+  int cull_min_keyframes = 2;         // Objects.cullMinKeyframes: objects seen in <= this many keyframes...
+  int cull_after_keyframes = 5;       // Objects.cullAfterKeyframes: ...are culled this many keyframes later
+
+  template <class V> void Visit(V&& v) {
+    v("Objects.mode", mode, false);
+    v("Objects.association", association, false);
+    v("Objects.observation", observation, false);
+    v("Objects.minScore", min_score, false);
+    v("Objects.minBoxArea", min_box_area, false);
+    v("Objects.maxBoxAreaFraction", max_box_area_fraction, false);
+    v("Objects.duplicateIouSame", duplicate_iou_same, false);
+    v("Objects.duplicateIouOther", duplicate_iou_other, false);
+    v("Objects.iouThreshold", iou_threshold, false);
+    v("Objects.nwdConstant", nwd_constant, false);
+    v("Objects.nwdThreshold", nwd_threshold, false);
+    v("Objects.minPointsNew", min_points_new_object, false);
+    v("Objects.cullMinKeyframes", cull_min_keyframes, false);
+    v("Objects.cullAfterKeyframes", cull_after_keyframes, false);
+  }
+};
+
+struct SystemConfig {
+  PinholeCamera camera;           // Camera.fx/fy/cx/cy/k1/k2/p1/p2/k3/width/height (required)
+  double fps = 30.0;              // Camera.fps
+  int rgb = 1;                    // Camera.RGB: 1 = colour images are stored RGB, 0 = BGR
+  double bf = 40.0;               // Camera.bf: virtual stereo baseline times fx (m px)
+  double th_depth = 40.0;         // ThDepth: "close" points have z < ThDepth * bf / fx
+  double depth_map_factor = 5000; // DepthMapFactor: 16-bit depth value per metre
+  OrbOptions orb;
+  TrackingOptions tracking;
+  MappingOptions mapping;
+  ObjectOptions objects;
+
+  std::string source = "<defaults>";  // file the config was loaded from, for messages
+
+  // Loads an OpenCV-YAML camera file. Throws ConfigError naming the file and key.
+  static SystemConfig Load(const std::string& path);
+  // Overrides one key from a string value (command line). Throws ConfigError.
+  void Set(const std::string& key, const std::string& value);
+  // Validates every option; throws ConfigError naming the source and the key.
+  void Check() const;
+  // Writes the config as a camera file that Load reads back.
+  void Save(const std::string& path) const;
+  // Close-point depth threshold in metres: ThDepth * bf / fx.
+  double CloseDepth() const { return th_depth * bf / camera.fx; }
+  int MaxFramesBetweenKeyframes() const;
+
+  template <class V> void Visit(V&& v) {
+    v("Camera.fx", camera.fx, true);
+    v("Camera.fy", camera.fy, true);
+    v("Camera.cx", camera.cx, true);
+    v("Camera.cy", camera.cy, true);
+    v("Camera.k1", camera.k1, true);
+    v("Camera.k2", camera.k2, true);
+    v("Camera.p1", camera.p1, true);
+    v("Camera.p2", camera.p2, true);
+    v("Camera.k3", camera.k3, false);
+    v("Camera.width", camera.width, true);
+    v("Camera.height", camera.height, true);
+    v("Camera.fps", fps, false);
+    v("Camera.RGB", rgb, false);
+    v("Camera.bf", bf, false);
+    v("ThDepth", th_depth, false);
+    v("DepthMapFactor", depth_map_factor, false);
+    orb.Visit(v);
+    tracking.Visit(v);
+    mapping.Visit(v);
+    objects.Visit(v);
+  }
+};
+
+}  // namespace voom

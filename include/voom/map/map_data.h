@@ -1,0 +1,100 @@
+#pragma once
+// Plain-data picture of a map: what map.voom holds and what the export layer and the
+// viewer read. The live map (with its locks and graph pointers) converts to and from it.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "voom/core/camera.h"
+#include "voom/core/rigid3.h"
+
+namespace voom {
+
+using Descriptor = std::array<uint8_t, 32>;  // 256-bit rotated BRIEF
+
+struct KeypointData {
+  float u = 0, v = 0;       // undistorted pixel
+  int octave = 0;           // pyramid level
+  float angle = 0;          // degrees, as OpenCV
+  float depth = -1;         // metres, -1 = none
+  float u_right = -1;       // virtual stereo coordinate u - bf/z, -1 = none
+};
+
+struct KeyframeData {
+  int64_t id = -1;
+  double timestamp = 0;
+  Rigid3 world_from_cam;
+  std::string rgb_path;     // relative to the sequence folder
+  std::string depth_path;   // relative to the sequence folder
+  std::vector<KeypointData> keypoints;
+  std::vector<Descriptor> descriptors;       // one per keypoint
+  std::vector<int64_t> keypoint_point_ids;   // map point per keypoint, -1 = none
+  int64_t parent_id = -1;                    // spanning tree parent, -1 = root
+};
+
+struct PointObservationData {
+  int64_t keyframe_id = -1;
+  int32_t keypoint_index = -1;
+};
+
+struct MapPointData {
+  int64_t id = -1;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();   // world, metres
+  std::array<uint8_t, 3> color = {128, 128, 128};        // RGB
+  Descriptor descriptor{};                               // representative descriptor
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();      // mean viewing direction
+  float min_distance = 0, max_distance = 0;              // scale-invariance range
+  std::vector<PointObservationData> observations;
+  int64_t object_id = -1;                                // object it is attached to, -1 = none
+};
+
+struct CovisibilityEdgeData {
+  int64_t keyframe_a = -1, keyframe_b = -1;
+  int32_t weight = 0;  // shared map points (or shared objects for the object graph)
+};
+
+struct ObjectObservationData {
+  int64_t keyframe_id = -1;
+  int32_t category = 0;
+  double score = 0;
+  std::array<double, 5> ellipse{};  // cx, cy, semi-axis a, semi-axis b, theta (rad)
+  std::array<double, 4> box{};      // x1, y1, x2, y2
+};
+
+struct ObjectData {
+  int64_t id = -1;
+  int32_t category = 0;                       // majority vote of the observations
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  Eigen::Vector3d axes = Eigen::Vector3d::Ones();           // semi-axes, metres
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();  // world_from_object
+  double score = 0;
+  std::vector<ObjectObservationData> observations;
+  std::vector<int64_t> map_point_ids;
+};
+
+struct MapData {
+  PinholeCamera camera;          // with the original distortion
+  double depth_map_factor = 5000;
+  double bf = 40;
+  std::string sequence_dir;      // absolute path of the sequence when the map was saved
+  std::vector<KeyframeData> keyframes;
+  std::vector<MapPointData> points;
+  std::vector<CovisibilityEdgeData> covisibility;         // point covisibility graph
+  std::vector<CovisibilityEdgeData> object_covisibility;  // keyframes sharing objects
+  std::vector<ObjectData> objects;
+
+  const KeyframeData* FindKeyframe(int64_t id) const;
+};
+
+// map.voom: magic "VOOMMAP1", format version, payload size, FNV-1a checksum, then a
+// cereal binary payload. Written atomically.
+constexpr uint32_t kMapFileVersion = 1;
+void SaveMapFile(const std::string& path, const MapData& map);
+// Throws InputError naming the file: missing, not a map, other version, corrupted.
+MapData LoadMapFile(const std::string& path);
+
+}  // namespace voom

@@ -1,0 +1,19 @@
+// `voom synth`: not built yet (see the issue tracker).
+#include <cstdio>
+
+#include "cli/commands.h"
+
+namespace voom::cli {
+
+void AddSynthCommand(CLI::App& app, CommandAction& action) {
+  CLI::App* sub = app.add_subcommand("synth", "(not implemented yet)");
+  sub->allow_extras();
+  sub->callback([&action] {
+    action = [] {
+      std::fprintf(stderr, "voom synth: not implemented yet\n");
+      return 2;
+    };
+  });
+}
+
+}  // namespace voom::cli

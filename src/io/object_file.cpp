@@ -1,0 +1,94 @@
+#include "voom/io/object_file.h"
+
+#include <cmath>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "voom/core/atomic_file.h"
+#include "voom/core/coco.h"
+#include "voom/core/error.h"
+
+namespace voom {
+
+using nlohmann::json;
+
+namespace {
+std::vector<double> Numbers(const json& j, size_t n, const std::string& where) {
+  if (!j.is_array() || j.size() != n) throw InputError(where + " must be a list of " + std::to_string(n) + " numbers");
+  std::vector<double> v;
+  for (const auto& x : j) {
+    if (!x.is_number() || !std::isfinite(x.get<double>())) throw InputError(where + " must hold finite numbers");
+    v.push_back(x.get<double>());
+  }
+  return v;
+}
+}  // namespace
+
+std::vector<ObjectRecord> ReadObjectFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open object file");
+  json root;
+  try {
+    root = json::parse(in);
+  } catch (const json::parse_error& e) {
+    throw InputError(path + ": not valid JSON (" + std::string(e.what()) + ")");
+  }
+  if (!root.is_object() || !root.contains("objects") || !root["objects"].is_array())
+    throw InputError(path + ": expected {\"objects\": [...]}");
+  std::vector<ObjectRecord> objects;
+  const json& list = root["objects"];
+  for (size_t i = 0; i < list.size(); ++i) {
+    const std::string where = path + ": object " + std::to_string(i);
+    const json& o = list[i];
+    if (!o.is_object()) throw InputError(where + " must be an object");
+    for (const char* key : {"id", "category", "center", "axes", "rotation"})
+      if (!o.contains(key)) throw InputError(where + " has no '" + key + "'");
+    ObjectRecord r;
+    if (!o["id"].is_number_integer()) throw InputError(where + " id must be an integer");
+    if (!o["category"].is_number_integer()) throw InputError(where + " category must be an integer");
+    r.id = o["id"].get<int>();
+    r.category = o["category"].get<int>();
+    if (o.contains("shape")) {
+      r.shape = o["shape"].get<std::string>();
+      if (r.shape != "ellipsoid" && r.shape != "box") throw InputError(where + " shape must be ellipsoid or box");
+    }
+    auto c = Numbers(o["center"], 3, where + " center");
+    auto a = Numbers(o["axes"], 3, where + " axes");
+    auto q = Numbers(o["rotation"], 4, where + " rotation");
+    r.center = {c[0], c[1], c[2]};
+    r.axes = {a[0], a[1], a[2]};
+    if ((r.axes.array() <= 0).any()) throw InputError(where + " axes must be positive");
+    r.rotation = Eigen::Quaterniond(q[3], q[0], q[1], q[2]);
+    if (r.rotation.norm() < 1e-6) throw InputError(where + " rotation is a zero quaternion");
+    r.rotation.normalize();
+    if (o.contains("observations")) r.observations = o["observations"].get<int>();
+    if (o.contains("score")) r.score = o["score"].get<double>();
+    if (o.contains("map_points")) r.map_points = o["map_points"].get<std::vector<int64_t>>();
+    objects.push_back(r);
+  }
+  return objects;
+}
+
+void WriteObjectFile(const std::string& path, const std::vector<ObjectRecord>& objects, bool estimated) {
+  json list = json::array();
+  for (const auto& r : objects) {
+    json o = {{"id", r.id},
+              {"category", r.category},
+              {"category_name", CocoName(r.category)},
+              {"shape", r.shape},
+              {"center", {r.center.x(), r.center.y(), r.center.z()}},
+              {"axes", {r.axes.x(), r.axes.y(), r.axes.z()}},
+              {"rotation", {r.rotation.x(), r.rotation.y(), r.rotation.z(), r.rotation.w()}}};
+    if (estimated) {
+      o["observations"] = r.observations;
+      o["score"] = r.score;
+      o["map_points"] = r.map_points;
+    }
+    list.push_back(o);
+  }
+  json root = {{"objects", list}};
+  WriteFileAtomically(path, [&](std::ostream& out) { out << root.dump(1) << "\n"; });
+}
+
+}  // namespace voom

@@ -1,0 +1,135 @@
+#include "voom/io/tum_sequence.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "voom/core/error.h"
+#include "voom/io/text_lines.h"
+
+namespace voom {
+
+namespace fs = std::filesystem;
+
+std::vector<std::pair<size_t, size_t>> AssociateTimestamps(const std::vector<double>& first,
+                                                           const std::vector<double>& second,
+                                                           double max_dt) {
+  struct Candidate {
+    double diff;
+    size_t a, b;
+  };
+  std::vector<Candidate> candidates;
+  // Both lists are sorted in practice; a window search keeps this O(n log n).
+  std::vector<size_t> order(second.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return second[x] < second[y]; });
+  std::vector<double> sorted;
+  for (size_t i : order) sorted.push_back(second[i]);
+  for (size_t a = 0; a < first.size(); ++a) {
+    auto lo = std::lower_bound(sorted.begin(), sorted.end(), first[a] - max_dt);
+    for (auto it = lo; it != sorted.end() && *it <= first[a] + max_dt; ++it) {
+      const double diff = std::abs(first[a] - *it);
+      if (diff < max_dt) candidates.push_back({diff, a, order[size_t(it - sorted.begin())]});
+    }
+  }
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const Candidate& x, const Candidate& y) { return x.diff < y.diff; });
+  std::vector<bool> used_a(first.size(), false), used_b(second.size(), false);
+  std::vector<std::pair<size_t, size_t>> matches;
+  for (const auto& c : candidates) {
+    if (used_a[c.a] || used_b[c.b]) continue;
+    used_a[c.a] = used_b[c.b] = true;
+    matches.emplace_back(c.a, c.b);
+  }
+  std::sort(matches.begin(), matches.end());
+  return matches;
+}
+
+std::vector<StampedFile> ReadFileList(const std::string& path) {
+  std::vector<StampedFile> out;
+  ForEachDataLine(path, [&](const std::vector<std::string>& fields, size_t line) {
+    if (fields.size() < 2) throw InputError(path + ":" + std::to_string(line) + ": expected 'timestamp filename'");
+    out.push_back({ParseDouble(fields[0], path, line), fields[1]});
+  });
+  return out;
+}
+
+TumSequence TumSequence::Open(const std::string& dir, double max_dt) {
+  if (!fs::is_directory(dir)) throw InputError(dir + ": sequence folder does not exist");
+  TumSequence seq;
+  seq.dir_ = dir;
+  const std::string assoc = (fs::path(dir) / "associations.txt").string();
+  if (fs::exists(assoc)) {
+    ForEachDataLine(assoc, [&](const std::vector<std::string>& f, size_t line) {
+      if (f.size() < 4)
+        throw InputError(assoc + ":" + std::to_string(line) + ": expected 't_rgb rgb_file t_depth depth_file'");
+      RgbdEntry e;
+      e.rgb_time = ParseDouble(f[0], assoc, line);
+      e.rgb_path = f[1];
+      e.depth_time = ParseDouble(f[2], assoc, line);
+      e.depth_path = f[3];
+      seq.entries_.push_back(e);
+    });
+  } else {
+    const std::string rgb_list = (fs::path(dir) / "rgb.txt").string();
+    const std::string depth_list = (fs::path(dir) / "depth.txt").string();
+    if (!fs::exists(rgb_list)) throw InputError(dir + ": neither associations.txt nor rgb.txt found");
+    if (!fs::exists(depth_list)) throw InputError(dir + ": neither associations.txt nor depth.txt found");
+    const auto rgb = ReadFileList(rgb_list);
+    const auto depth = ReadFileList(depth_list);
+    std::vector<double> ta, tb;
+    for (const auto& r : rgb) ta.push_back(r.time);
+    for (const auto& d : depth) tb.push_back(d.time);
+    for (const auto& [a, b] : AssociateTimestamps(ta, tb, max_dt)) {
+      seq.entries_.push_back({rgb[a].time, rgb[a].path, depth[b].time, depth[b].path});
+    }
+    if (seq.entries_.empty() && !rgb.empty() && !depth.empty())
+      throw InputError(dir + ": rgb.txt and depth.txt have no timestamps within " + std::to_string(max_dt) +
+                       " s of each other (unsynchronised sequence)");
+  }
+  if (seq.entries_.empty()) throw InputError(dir + ": the sequence has no RGB-D frames");
+  for (size_t i = 1; i < seq.entries_.size(); ++i) {
+    if (!(seq.entries_[i].rgb_time > seq.entries_[i - 1].rgb_time))
+      throw InputError(dir + ": frame timestamps are not increasing at frame " + std::to_string(i));
+  }
+  return seq;
+}
+
+std::string TumSequence::RgbPath(size_t i) const { return (fs::path(dir_) / entry(i).rgb_path).string(); }
+std::string TumSequence::DepthPath(size_t i) const { return (fs::path(dir_) / entry(i).depth_path).string(); }
+std::string TumSequence::GroundTruthPath() const { return (fs::path(dir_) / "groundtruth.txt").string(); }
+
+cv::Mat TumSequence::LoadColor(size_t i) const { return ReadColorImage(RgbPath(i)); }
+cv::Mat TumSequence::LoadDepth(size_t i, double factor) const { return ReadDepthImage(DepthPath(i), factor); }
+
+cv::Mat ReadColorImage(const std::string& path) {
+  if (!fs::exists(path)) throw InputError(path + ": colour image not found");
+  cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
+  if (image.empty()) throw InputError(path + ": not a readable image");
+  if (image.depth() != CV_8U) throw InputError(path + ": colour image must be 8-bit");
+  if (image.channels() == 1) {
+    cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
+  } else if (image.channels() == 4) {
+    cv::cvtColor(image, image, cv::COLOR_BGRA2BGR);
+  } else if (image.channels() != 3) {
+    throw InputError(path + ": unsupported number of channels");
+  }
+  return image;
+}
+
+cv::Mat ReadDepthImage(const std::string& path, double depth_map_factor) {
+  if (!fs::exists(path)) throw InputError(path + ": depth image not found");
+  cv::Mat raw = cv::imread(path, cv::IMREAD_UNCHANGED);
+  if (raw.empty()) throw InputError(path + ": not a readable image");
+  if (raw.type() != CV_16UC1) throw InputError(path + ": depth image must be 16-bit single channel");
+  cv::Mat depth;
+  raw.convertTo(depth, CV_32F, 1.0 / depth_map_factor);
+  return depth;
+}
+
+}  // namespace voom

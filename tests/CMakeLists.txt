@@ -1,0 +1,41 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(VOOM_DATA_DIR_DEFAULT "${PROJECT_SOURCE_DIR}/../shared/data")
+if(DEFINED ENV{VOOM_DATA_DIR})
+  set(VOOM_DATA_DIR_DEFAULT "$ENV{VOOM_DATA_DIR}")
+endif()
+
+add_library(voom_test_support STATIC support/test_support.cpp)
+target_include_directories(voom_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(voom_test_support PUBLIC voom_core GTest::gtest)
+target_compile_definitions(voom_test_support PRIVATE
+  VOOM_DEFAULT_DATA_DIR="${VOOM_DATA_DIR_DEFAULT}"
+  VOOM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  VOOM_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+# One test executable per module folder: tests/<module>/*.cpp -> test_<module>.
+function(voom_test module)
+  file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cpp)
+  if(NOT _srcs)
+    return()
+  endif()
+  add_executable(test_${module} ${_srcs})
+  target_link_libraries(test_${module} PRIVATE voom_test_support GTest::gtest_main ${ARGN})
+  add_dependencies(test_${module} voom)
+  gtest_discover_tests(test_${module} DISCOVERY_MODE PRE_TEST
+    PROPERTIES ENVIRONMENT "VOOM_BINARY=$<TARGET_FILE:voom>")
+endfunction()
+
+voom_test(core voom_core opencv_calib3d)
+voom_test(io voom_io)
+voom_test(eval voom_eval)
+voom_test(objects voom_objects)
+voom_test(features voom_features)
+voom_test(map voom_map)
+voom_test(tracking voom_tracking)
+voom_test(mapping voom_mapping)
+voom_test(synth voom_synth)
+voom_test(export voom_export)
+voom_test(viewer voom_viewer)
+voom_test(cli voom_io voom_eval)

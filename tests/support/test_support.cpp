@@ -1,0 +1,60 @@
+#include "support/test_support.h"
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+
+namespace voom::test {
+
+namespace fs = std::filesystem;
+
+std::string DataDir() {
+  const char* env = std::getenv("VOOM_DATA_DIR");
+  std::string dir = (env && *env) ? env : VOOM_DEFAULT_DATA_DIR;
+  return fs::is_directory(dir) ? dir : std::string();
+}
+
+std::string DataPath(const std::string& sub) {
+  const std::string dir = DataDir();
+  if (dir.empty()) return {};
+  const fs::path p = fs::path(dir) / sub;
+  return fs::exists(p) ? p.string() : std::string();
+}
+
+std::string SourceDir() { return VOOM_SOURCE_DIR; }
+std::string BinaryDir() { return VOOM_BINARY_DIR; }
+
+std::string VoomBinary() {
+  const char* env = std::getenv("VOOM_BINARY");
+  if (env && *env) return env;
+  return (fs::path(BinaryDir()) / "voom").string();
+}
+
+std::string TempDir(const std::string& name) {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string tag = name;
+  if (info) tag = std::string(info->test_suite_name()) + "_" + info->name() + "_" + name;
+  const fs::path dir = fs::path(BinaryDir()) / "test_tmp" / tag;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+CommandResult RunCommand(const std::string& command) {
+  CommandResult result;
+  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
+  if (!pipe) return result;
+  std::array<char, 4096> buffer;
+  size_t n;
+  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.output.append(buffer.data(), n);
+  const int status = ::pclose(pipe);
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return result;
+}
+
+CommandResult RunVoom(const std::string& args) { return RunCommand("'" + VoomBinary() + "' " + args); }
+
+}  // namespace voom::test

@@ -1,0 +1,38 @@
+#pragma once
+// Shared test helpers: the real-data folder, the voom binary, temporary folders and
+// running the CLI.
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace voom::test {
+
+// VOOM_DATA_DIR, else ../shared/data beside the repository; empty when absent.
+std::string DataDir();
+// DataDir()/sub when it exists, else empty.
+std::string DataPath(const std::string& sub);
+std::string SourceDir();
+std::string BinaryDir();
+// Path of the built `voom` binary (env VOOM_BINARY, else BinaryDir()/voom).
+std::string VoomBinary();
+// A fresh empty folder under the build tree, unique per test.
+std::string TempDir(const std::string& name);
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr together
+};
+// Runs a shell command and captures its output.
+CommandResult RunCommand(const std::string& command);
+// Runs `voom <args>`.
+CommandResult RunVoom(const std::string& args);
+
+}  // namespace voom::test
+
+// Skips the test with a clear message when the shared real data is not present.
+#define VOOM_REQUIRE_DATA(sub)                                                                   \
+  std::string voom_data_path_##__LINE__ = ::voom::test::DataPath(sub);                           \
+  if (voom_data_path_##__LINE__.empty()) {                                                       \
+    GTEST_SKIP() << "real data '" << (sub) << "' not found (set VOOM_DATA_DIR to the shared data " \
+                 << "folder); skipping";                                                         \
+  }
