@@ -1,0 +1,267 @@
+#pragma once
+// Ceres pieces shared by the pose-only optimiser and local bundle adjustment:
+// the pose manifold and the mono / stereo reprojection residuals with analytic Jacobians.
+// Optimisation files only (this header pulls in Ceres); callers use pose_optimizer.h / local_ba.h.
+//
+// Pose block: 7 doubles [qx, qy, qz, qw, tx, ty, tz] holding cam_from_world (Eigen quaternion order).
+// Tangent: xi = [omega; rho] in R^6, applied on the left exactly as Rigid3::Exp(xi) * cam_from_world:
+//   R' = Exp(omega) R,   t' = Exp(omega) t + rho.
+// A camera point x_c = R x_w + t then moves as x_c' = Exp(omega) x_c + rho, so at xi = 0
+//   d x_c / d xi = [ -[x_c]_x | I_3 ].
+//
+// Jacobian convention ("lifted" tangent Jacobians): Ceres multiplies the cost function's
+// Jacobian w.r.t. the 7 ambient coordinates by the manifold's PlusJacobian (7x6). Here
+// PlusJacobian = [I_6; 0], and the cost functions write the *tangent* Jacobian into the first six
+// columns and zero into the seventh, so the product Ceres forms is exactly d r / d xi. The
+// 7-column matrix is therefore not the derivative w.r.t. the raw quaternion coordinates; only its
+// product with PlusJacobian is meaningful (tests check that product against central differences
+// of r(Exp(xi) * cam_from_world)).
+//
+// Residual (ORB-SLAM2 / g2o sign and weighting): r = sqrt(w) * (observed - predicted) with
+//   predicted = [u, v]            u = fx X/Z + cx, v = fy Y/Z + cy             (mono, 2 rows)
+//   predicted = [u, v, u_right]   u_right = u - bf / Z                         (stereo, 3 rows)
+// and w = 1 / sigma^2 of the keypoint's pyramid level, so |r|^2 is the chi2 that the outlier test
+// compares against 5.991 (2 DoF) or 7.815 (3 DoF).
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <ceres/ceres.h>
+
+#include "voom/core/rigid3.h"
+#include "voom/tracking/pose_optimizer.h"
+
+namespace voom {
+
+// Points closer than this (metres, camera z) make a residual evaluation fail, so Ceres rejects
+// the step that put them there; the optimisers treat them as outliers.
+constexpr double kMinResidualDepth = 1e-6;
+
+inline Rigid3 PoseFromBlock(const double* block) {
+  return Rigid3(Eigen::Quaterniond(block[3], block[0], block[1], block[2]),
+                Eigen::Vector3d(block[4], block[5], block[6]));
+}
+
+inline void PoseToBlock(const Rigid3& cam_from_world, double* block) {
+  const Eigen::Quaterniond& q = cam_from_world.rotation();
+  block[0] = q.x();
+  block[1] = q.y();
+  block[2] = q.z();
+  block[3] = q.w();
+  block[4] = cam_from_world.translation().x();
+  block[5] = cam_from_world.translation().y();
+  block[6] = cam_from_world.translation().z();
+}
+
+// SO(3) x R^3 with the left increment above: Plus(x, xi) = Exp(xi) * x.
+class LeftRigidManifold final : public ceres::Manifold {
+ public:
+  int AmbientSize() const override { return 7; }
+  int TangentSize() const override { return 6; }
+
+  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
+    const Vector6d xi = Eigen::Map<const Vector6d>(delta);
+    PoseToBlock(Rigid3::Exp(xi) * PoseFromBlock(x), x_plus_delta);
+    return true;
+  }
+  // [I_6; 0], row-major 7x6 (see the lifted-Jacobian convention above).
+  bool PlusJacobian(const double* x, double* jacobian) const override {
+    Eigen::Map<Eigen::Matrix<double, 7, 6, Eigen::RowMajor>> j(jacobian);
+    j.setZero();
+    j.topRows<6>().setIdentity();
+    return true;
+  }
+  bool RightMultiplyByPlusJacobian(const double* x, const int num_rows, const double* ambient_matrix,
+                                   double* tangent_matrix) const override {
+    for (int row = 0; row < num_rows; ++row) {
+      for (int col = 0; col < 6; ++col) {
+        tangent_matrix[row * 6 + col] = ambient_matrix[row * 7 + col];
+      }
+    }
+    return true;
+  }
+  // Log(y * x^-1): the left increment that takes x to y.
+  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
+    Eigen::Map<Vector6d> tangent(y_minus_x);
+    tangent = (PoseFromBlock(y) * PoseFromBlock(x).Inverse()).Log();
+    return true;
+  }
+  // [I_6 | 0], row-major 6x7.
+  bool MinusJacobian(const double* x, double* jacobian) const override {
+    Eigen::Map<Eigen::Matrix<double, 6, 7, Eigen::RowMajor>> j(jacobian);
+    j.setZero();
+    j.leftCols<6>().setIdentity();
+    return true;
+  }
+};
+
+// Stereo-style pinhole projection of a camera-frame point and its derivative:
+//   d[u, v]/d x_c   = [[fx/Z, 0, -fx X/Z^2], [0, fy/Z, -fy Y/Z^2]]
+//   d u_right/d x_c = d u/d x_c + [0, 0, bf/Z^2].
+// kRows = 2 (mono) or 3 (stereo). Returns false when Z < kMinResidualDepth.
+template <int kRows>
+inline bool ProjectStereo(const ProjectionIntrinsics& intrinsics, const Eigen::Vector3d& point_cam,
+                          Eigen::Matrix<double, kRows, 1>* predicted,
+                          Eigen::Matrix<double, kRows, 3>* d_predicted_d_point_cam) {
+  static_assert(kRows == 2 || kRows == 3, "mono (2) or stereo (3) rows");
+  const double z = point_cam.z();
+  if (!(z >= kMinResidualDepth)) {
+    return false;
+  }
+  const double inv_z = 1.0 / z;
+  const double x_n = point_cam.x() * inv_z;
+  const double y_n = point_cam.y() * inv_z;
+  (*predicted)(0) = intrinsics.fx * x_n + intrinsics.cx;
+  (*predicted)(1) = intrinsics.fy * y_n + intrinsics.cy;
+  if constexpr (kRows == 3) {
+    (*predicted)(2) = (*predicted)(0) - intrinsics.bf * inv_z;
+  }
+  if (d_predicted_d_point_cam != nullptr) {
+    auto& j = *d_predicted_d_point_cam;
+    j(0, 0) = intrinsics.fx * inv_z;
+    j(0, 1) = 0.0;
+    j(0, 2) = -intrinsics.fx * x_n * inv_z;
+    j(1, 0) = 0.0;
+    j(1, 1) = intrinsics.fy * inv_z;
+    j(1, 2) = -intrinsics.fy * y_n * inv_z;
+    if constexpr (kRows == 3) {
+      j(2, 0) = j(0, 0);
+      j(2, 1) = 0.0;
+      j(2, 2) = j(0, 2) + intrinsics.bf * inv_z * inv_z;
+    }
+  }
+  return true;
+}
+
+// Weighted squared error (chi2) of one observation, +infinity when the point is not in front of
+// the camera. `u_right` < 0 selects the mono model.
+inline double ObservationChi2(const ProjectionIntrinsics& intrinsics, const Eigen::Vector3d& point_cam,
+                              const Eigen::Vector2d& pixel, double u_right, double inv_sigma2) {
+  if (u_right < 0.0) {
+    Eigen::Vector2d predicted;
+    if (!ProjectStereo<2>(intrinsics, point_cam, &predicted, nullptr)) {
+      return std::numeric_limits<double>::infinity();
+    }
+    return inv_sigma2 * (pixel - predicted).squaredNorm();
+  }
+  Eigen::Vector3d predicted;
+  if (!ProjectStereo<3>(intrinsics, point_cam, &predicted, nullptr)) {
+    return std::numeric_limits<double>::infinity();
+  }
+  return inv_sigma2 * (Eigen::Vector3d(pixel.x(), pixel.y(), u_right) - predicted).squaredNorm();
+}
+
+namespace internal {
+
+template <int kRows>
+inline Eigen::Matrix<double, kRows, 1> ObservedVector(const Eigen::Vector2d& pixel, double u_right) {
+  Eigen::Matrix<double, kRows, 1> observed;
+  observed(0) = pixel.x();
+  observed(1) = pixel.y();
+  if constexpr (kRows == 3) {
+    observed(2) = u_right;
+  }
+  return observed;
+}
+
+}  // namespace internal
+
+// Pose-only residual: the world point is a constant. Parameter block: the 7-double pose.
+template <int kRows>
+class PoseOnlyReprojectionCost final : public ceres::SizedCostFunction<kRows, 7> {
+ public:
+  PoseOnlyReprojectionCost(const ProjectionIntrinsics& intrinsics, const Eigen::Vector3d& point_world,
+                           const Eigen::Vector2d& pixel, double u_right, double inv_sigma2)
+      : intrinsics_(intrinsics),
+        point_world_(point_world),
+        observed_(internal::ObservedVector<kRows>(pixel, u_right)),
+        sqrt_info_(std::sqrt(inv_sigma2)) {}
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* pose = parameters[0];
+    const Eigen::Map<const Eigen::Quaterniond> rotation(pose);
+    const Eigen::Map<const Eigen::Vector3d> translation(pose + 4);
+    const Eigen::Vector3d point_cam = rotation * point_world_ + translation;
+    Eigen::Matrix<double, kRows, 1> predicted;
+    Eigen::Matrix<double, kRows, 3> d_pred;
+    const bool want_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
+    if (!ProjectStereo<kRows>(intrinsics_, point_cam, &predicted, want_jacobian ? &d_pred : nullptr)) {
+      return false;
+    }
+    Eigen::Map<Eigen::Matrix<double, kRows, 1>> residual(residuals);
+    residual = sqrt_info_ * (observed_ - predicted);
+    if (want_jacobian) {
+      // d r / d xi = -sqrt(w) d_pred [ -[x_c]_x | I ]
+      Eigen::Map<Eigen::Matrix<double, kRows, 7, Eigen::RowMajor>> j(jacobians[0]);
+      const Eigen::Matrix<double, kRows, 3> a = -sqrt_info_ * d_pred;
+      j.template leftCols<3>().noalias() = -a * SkewMatrix(point_cam);
+      j.template middleCols<3>(3) = a;
+      j.col(6).setZero();
+    }
+    return true;
+  }
+
+  static Eigen::Matrix3d SkewMatrix(const Eigen::Vector3d& v) {
+    Eigen::Matrix3d s;
+    s << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+    return s;
+  }
+
+ private:
+  ProjectionIntrinsics intrinsics_;
+  Eigen::Vector3d point_world_;
+  Eigen::Matrix<double, kRows, 1> observed_;
+  double sqrt_info_;
+};
+
+// Bundle-adjustment residual. Parameter blocks: the 7-double pose and the 3-double world point.
+//   d r / d x_w = -sqrt(w) d_pred R.
+template <int kRows>
+class ReprojectionCost final : public ceres::SizedCostFunction<kRows, 7, 3> {
+ public:
+  ReprojectionCost(const ProjectionIntrinsics& intrinsics, const Eigen::Vector2d& pixel, double u_right,
+                   double inv_sigma2)
+      : intrinsics_(intrinsics),
+        observed_(internal::ObservedVector<kRows>(pixel, u_right)),
+        sqrt_info_(std::sqrt(inv_sigma2)) {}
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* pose = parameters[0];
+    const Eigen::Map<const Eigen::Quaterniond> rotation(pose);
+    const Eigen::Map<const Eigen::Vector3d> translation(pose + 4);
+    const Eigen::Map<const Eigen::Vector3d> point_world(parameters[1]);
+    const Eigen::Vector3d point_cam = rotation * point_world + translation;
+    const bool want_pose = jacobians != nullptr && jacobians[0] != nullptr;
+    const bool want_point = jacobians != nullptr && jacobians[1] != nullptr;
+    Eigen::Matrix<double, kRows, 1> predicted;
+    Eigen::Matrix<double, kRows, 3> d_pred;
+    if (!ProjectStereo<kRows>(intrinsics_, point_cam, &predicted,
+                              (want_pose || want_point) ? &d_pred : nullptr)) {
+      return false;
+    }
+    Eigen::Map<Eigen::Matrix<double, kRows, 1>> residual(residuals);
+    residual = sqrt_info_ * (observed_ - predicted);
+    if (want_pose || want_point) {
+      const Eigen::Matrix<double, kRows, 3> a = -sqrt_info_ * d_pred;
+      if (want_pose) {
+        Eigen::Map<Eigen::Matrix<double, kRows, 7, Eigen::RowMajor>> j(jacobians[0]);
+        j.template leftCols<3>().noalias() = -a * PoseOnlyReprojectionCost<kRows>::SkewMatrix(point_cam);
+        j.template middleCols<3>(3) = a;
+        j.col(6).setZero();
+      }
+      if (want_point) {
+        Eigen::Map<Eigen::Matrix<double, kRows, 3, Eigen::RowMajor>> j(jacobians[1]);
+        j.noalias() = a * rotation.toRotationMatrix();
+      }
+    }
+    return true;
+  }
+
+ private:
+  ProjectionIntrinsics intrinsics_;
+  Eigen::Matrix<double, kRows, 1> observed_;
+  double sqrt_info_;
+};
+
+}  // namespace voom

@@ -1,0 +1,150 @@
+#include "voom/tracking/pose_optimizer.h"
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include <ceres/ceres.h>
+
+#include "voom/core/timing.h"
+#include "voom/tracking/reprojection_residuals.h"
+
+namespace voom {
+namespace {
+
+bool IsStereo(const PoseObservation& observation) { return observation.u_right >= 0.0; }
+
+ceres::Solver::Options PoseSolverOptions(int max_iterations) {
+  ceres::Solver::Options solver;
+  solver.minimizer_type = ceres::TRUST_REGION;
+  solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  // 6 unknowns and a few hundred to a thousand rows: forming the 6x6 normal equations is the
+  // cheapest exact solve.
+  solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  solver.max_num_iterations = max_iterations;
+  solver.num_threads = 1;
+  solver.logging_type = ceres::SILENT;
+  solver.minimizer_progress_to_stdout = false;
+  return solver;
+}
+
+}  // namespace
+
+PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
+                                    const ProjectionIntrinsics& intrinsics,
+                                    std::vector<PoseObservation>& observations,
+                                    const PoseOptimizerOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  PoseOptimizationResult result;
+  result.cam_from_world = initial_cam_from_world;
+  const int num_observations = static_cast<int>(observations.size());
+  if (num_observations < options.min_observations || !initial_cam_from_world.IsFinite()) {
+    result.num_inliers = num_observations;
+    result.time_ms = MillisecondsSince(start);
+    return result;
+  }
+
+  // One cost function per observation, built once and re-used (not owned) by every round's problem.
+  std::vector<std::unique_ptr<ceres::CostFunction>> costs;
+  costs.reserve(observations.size());
+  for (const PoseObservation& observation : observations) {
+    if (IsStereo(observation)) {
+      costs.push_back(std::make_unique<PoseOnlyReprojectionCost<3>>(
+          intrinsics, observation.point_world, observation.pixel, observation.u_right,
+          observation.inv_sigma2));
+    } else {
+      costs.push_back(std::make_unique<PoseOnlyReprojectionCost<2>>(
+          intrinsics, observation.point_world, observation.pixel, -1.0, observation.inv_sigma2));
+    }
+  }
+  // Huber: rho(s) = s for s <= delta^2, 2 delta sqrt(s) - delta^2 beyond, s = chi2.
+  ceres::HuberLoss huber_mono(std::sqrt(options.chi2_mono));
+  ceres::HuberLoss huber_stereo(std::sqrt(options.chi2_stereo));
+  LeftRigidManifold manifold;
+
+  std::vector<char> excluded(observations.size(), 0);
+  if (options.use_input_outliers) {
+    for (int i = 0; i < num_observations; ++i) {
+      excluded[i] = observations[i].outlier ? 1 : 0;
+    }
+  }
+
+  double initial_block[7];
+  PoseToBlock(initial_cam_from_world, initial_block);
+  double pose_block[7];
+  std::copy(initial_block, initial_block + 7, pose_block);
+
+  const int num_rounds =
+      num_observations < options.min_observations_for_rounds ? 1 : std::max(1, options.num_rounds);
+  const ceres::Solver::Options solver_options = PoseSolverOptions(options.iterations_per_round);
+
+  for (int round = 0; round < num_rounds; ++round) {
+    if (options.restart_each_round) {
+      std::copy(initial_block, initial_block + 7, pose_block);
+    }
+    const bool robust = round < options.robust_rounds;
+    const Rigid3 round_start = PoseFromBlock(pose_block);
+
+    ceres::Problem::Options problem_options;
+    problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(problem_options);
+    problem.AddParameterBlock(pose_block, 7, &manifold);
+    int active_rows = 0;
+    for (int i = 0; i < num_observations; ++i) {
+      if (excluded[i]) {
+        continue;
+      }
+      const PoseObservation& observation = observations[i];
+      // A point behind the camera at the start would make the first evaluation fail.
+      if ((round_start * observation.point_world).z() < kMinResidualDepth) {
+        continue;
+      }
+      ceres::LossFunction* loss = nullptr;
+      if (robust) {
+        loss = IsStereo(observation) ? static_cast<ceres::LossFunction*>(&huber_stereo) : &huber_mono;
+      }
+      problem.AddResidualBlock(costs[i].get(), loss, pose_block);
+      active_rows += IsStereo(observation) ? 3 : 2;
+    }
+
+    // Fewer rows than unknowns: the round cannot determine the pose; keep its start.
+    if (active_rows >= 6) {
+      ceres::Solver::Summary summary;
+      ceres::Solve(solver_options, &problem, &summary);
+      result.num_iterations += static_cast<int>(summary.iterations.size()) - 1;
+      result.final_cost = summary.final_cost;
+      if (!summary.IsSolutionUsable()) {
+        std::copy(initial_block, initial_block + 7, pose_block);
+      }
+    }
+    ++result.num_rounds;
+
+    // Re-classify every observation, the excluded ones included.
+    const Rigid3 cam_from_world = PoseFromBlock(pose_block);
+    for (int i = 0; i < num_observations; ++i) {
+      const PoseObservation& observation = observations[i];
+      const double chi2 = ObservationChi2(intrinsics, cam_from_world * observation.point_world,
+                                          observation.pixel, observation.u_right,
+                                          observation.inv_sigma2);
+      const double threshold = IsStereo(observation) ? options.chi2_stereo : options.chi2_mono;
+      excluded[i] = chi2 <= threshold ? 0 : 1;
+    }
+  }
+
+  result.cam_from_world = PoseFromBlock(pose_block);
+  result.optimized = true;
+  for (int i = 0; i < num_observations; ++i) {
+    observations[i].outlier = excluded[i] != 0;
+    if (excluded[i]) {
+      ++result.num_outliers;
+    } else {
+      ++result.num_inliers;
+    }
+  }
+  result.time_ms = MillisecondsSince(start);
+  return result;
+}
+
+}  // namespace voom
