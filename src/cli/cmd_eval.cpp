@@ -1,19 +1,121 @@
-// `voom eval`: not built yet (see the issue tracker).
+// `voom eval`: trajectory accuracy (ATE / RPE with the TUM benchmark's semantics) and
+// object-map accuracy (3D IoU matching against ground-truth objects).
 #include <cstdio>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "voom/core/error.h"
+#include "voom/eval/object_eval.h"
+#include "voom/eval/report.h"
+#include "voom/eval/trajectory_eval.h"
+#include "voom/io/object_file.h"
+#include "voom/io/trajectory.h"
 
 namespace voom::cli {
 
+namespace {
+
+struct EvalArgs {
+  std::string groundtruth, estimate;
+  std::string align = "se3";
+  double max_dt = 0.02;
+  double offset = 0.0;
+  std::string rpe_delta = "1s";
+  bool no_rpe = false;
+  std::string objects_gt, objects;
+  double min_iou = 0.0;
+  bool match_category = false;
+  bool json = false;
+};
+
+int RunEval(const EvalArgs& args) {
+  const bool trajectory = !args.groundtruth.empty() || !args.estimate.empty();
+  const bool objects = !args.objects_gt.empty() || !args.objects.empty();
+  if (!trajectory && !objects)
+    throw InputError("voom eval: give --groundtruth and --estimate, or --objects-gt and --objects (or both)");
+  if (trajectory && (args.groundtruth.empty() || args.estimate.empty()))
+    throw InputError("voom eval: --groundtruth and --estimate go together");
+  if (objects && (args.objects_gt.empty() || args.objects.empty()))
+    throw InputError("voom eval: --objects-gt and --objects go together");
+  if (!(args.max_dt > 0)) throw InputError("voom eval: --max-dt must be positive");
+  if (!(args.min_iou >= 0 && args.min_iou < 1)) throw InputError("voom eval: --min-iou must be in [0, 1)");
+
+  nlohmann::json report = nlohmann::json::object();
+  std::string text;
+  if (trajectory) {
+    const AlignmentMode mode = ParseAlignmentMode(args.align);
+    // Parse the delta before reading files so a typo fails fast.
+    RpeOptions rpe_options;
+    if (!args.no_rpe) rpe_options = ParseRpeDelta(args.rpe_delta);
+    const auto gt = ReadTumTrajectory(args.groundtruth);
+    const auto est = ReadTumTrajectory(args.estimate);
+    if (gt.empty()) throw InputError(args.groundtruth + ": no poses in the ground-truth trajectory");
+    if (est.empty()) throw InputError(args.estimate + ": no poses in the estimated trajectory");
+    AteOptions ate_options;
+    ate_options.max_dt = args.max_dt;
+    ate_options.offset = args.offset;
+    ate_options.align = mode;
+    const AteResult ate = ComputeAte(gt, est, ate_options);
+    report["align"] = AlignmentModeName(mode);
+    report["ate"] = AteToJson(ate);
+    text += FormatAte(ate, mode);
+    if (!args.no_rpe) {
+      rpe_options.offset = args.offset;
+      // Under Sim(3) the estimate's scale is unknown: its relative motions are rescaled by
+      // the ATE scale, as evaluate_rpe.py --scale would.
+      rpe_options.scale = ate.gt_from_est.scale;
+      const RpeResult rpe = ComputeRpe(gt, est, rpe_options);
+      report["rpe"] = RpeToJson(rpe);
+      text += FormatRpe(rpe);
+    }
+  }
+  if (objects) {
+    ObjectEvalOptions options;
+    options.min_iou = args.min_iou;
+    options.same_category = args.match_category;
+    const auto gt = ReadObjectFile(args.objects_gt);
+    const auto est = ReadObjectFile(args.objects);
+    const ObjectEvalResult result = EvaluateObjects(gt, est, options);
+    report["objects"] = ObjectEvalToJson(result);
+    text += FormatObjectEval(result);
+  }
+  if (args.json) {
+    std::printf("%s\n", report.dump(2).c_str());
+  } else {
+    std::fputs(text.c_str(), stdout);
+  }
+  return 0;
+}
+
+}  // namespace
+
 void AddEvalCommand(CLI::App& app, CommandAction& action) {
-  CLI::App* sub = app.add_subcommand("eval", "(not implemented yet)");
-  sub->allow_extras();
-  sub->callback([&action] {
-    action = [] {
-      std::fprintf(stderr, "voom eval: not implemented yet\n");
-      return 2;
-    };
-  });
+  auto args = std::make_shared<EvalArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "eval",
+      "Evaluate a trajectory (ATE / RPE, as the TUM RGB-D benchmark tools) and/or an object map (3D IoU matching)");
+  sub->add_option("--groundtruth", args->groundtruth, "ground-truth trajectory (TUM: t tx ty tz qx qy qz qw)");
+  sub->add_option("--estimate", args->estimate, "estimated trajectory (TUM format)");
+  sub->add_option("--align", args->align, "ATE alignment: se3 (rotation + translation) or sim3 (+ scale)")
+      ->capture_default_str();
+  sub->add_option("--max-dt", args->max_dt, "maximum timestamp difference for association (s)")
+      ->capture_default_str();
+  sub->add_option("--offset", args->offset, "time offset added to the estimate's timestamps (s)")
+      ->capture_default_str();
+  sub->add_option("--rpe-delta", args->rpe_delta,
+                  "RPE fixed delta with unit: s (seconds), f (frames), m, rad or deg, e.g. 1s or 10f")
+      ->capture_default_str();
+  sub->add_flag("--no-rpe", args->no_rpe, "skip the relative pose error");
+  sub->add_option("--objects-gt", args->objects_gt, "ground-truth objects (objects_gt.json)");
+  sub->add_option("--objects", args->objects, "estimated objects (objects.json)");
+  sub->add_option("--min-iou", args->min_iou, "a match needs 3D IoU above this (0: any overlap)")
+      ->capture_default_str();
+  sub->add_flag("--match-category", args->match_category, "only match objects of the same category");
+  sub->add_flag("--json", args->json, "print one JSON object instead of text");
+  sub->callback([&action, args] { action = [args] { return RunEval(*args); }; });
 }
 
 }  // namespace voom::cli
