@@ -1,5 +1,6 @@
 #include "voom/core/camera.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "voom/core/error.h"
@@ -69,15 +70,24 @@ Eigen::Vector3d PinholeCamera::UnprojectDistorted(const Eigen::Vector2d& px, dou
 Eigen::Vector4d PinholeCamera::UndistortedBounds() const {
   if (!HasDistortion()) return {0.0, double(width), 0.0, double(height)};
   double min_u = 1e30, max_u = -1e30, min_v = 1e30, max_v = -1e30;
-  // Corners as ORB-SLAM2 does, plus edge midpoints for strong barrel distortion.
+  auto add = [&](double u, double v) {
+    const Eigen::Vector2d p = Undistort({u, v});
+    min_u = std::min(min_u, p.x());
+    max_u = std::max(max_u, p.x());
+    min_v = std::min(min_v, p.y());
+    max_v = std::max(max_v, p.y());
+  };
+  // The whole border, one sample per pixel: under the TUM distortions the undistorted
+  // edges bow, so ORB-SLAM2's four corners miss the extremes by up to half a pixel and
+  // keypoints near the edges would fall outside the bounds. Computed once per camera.
   const double w = width, h = height;
-  const Eigen::Vector2d samples[] = {{0, 0}, {w, 0}, {0, h}, {w, h}, {w / 2, 0}, {w / 2, h}, {0, h / 2}, {w, h / 2}};
-  for (const auto& s : samples) {
-    const Eigen::Vector2d u = Undistort(s);
-    min_u = std::min(min_u, u.x());
-    max_u = std::max(max_u, u.x());
-    min_v = std::min(min_v, u.y());
-    max_v = std::max(max_v, u.y());
+  for (int u = 0; u <= width; ++u) {
+    add(u, 0.0);
+    add(u, h);
+  }
+  for (int v = 1; v < height; ++v) {
+    add(0.0, v);
+    add(w, v);
   }
   return {min_u, max_u, min_v, max_v};
 }

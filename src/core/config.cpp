@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -70,24 +71,29 @@ struct Setter {
   void operator()(const std::string& k, double& value, bool) {
     if (k != key) return;
     found = true;
+    // Parse into a local first: a rejected value must leave the option unchanged.
+    double parsed = 0;
     try {
       size_t used = 0;
-      value = std::stod(text, &used);
+      parsed = std::stod(text, &used);
       if (used != text.size()) Fail("not a number");
     } catch (const std::logic_error&) {
       Fail("not a number");
     }
+    value = parsed;
   }
   void operator()(const std::string& k, int& value, bool) {
     if (k != key) return;
     found = true;
+    int parsed = 0;
     try {
       size_t used = 0;
-      value = std::stoi(text, &used);
+      parsed = std::stoi(text, &used);
       if (used != text.size()) Fail("not an integer");
     } catch (const std::logic_error&) {
       Fail("not an integer");
     }
+    value = parsed;
   }
   void operator()(const std::string& k, std::string& value, bool) {
     if (k != key) return;
@@ -99,8 +105,11 @@ struct Setter {
 struct Writer {
   std::ostream& out;
   void operator()(const std::string& key, double value, bool) {
+    // Shortest of %.15g / %.17g that reads back to the same double, so Save -> Load is
+    // exact while the usual calibration values stay readable (517.306408, not 517.30640800000001).
     char buffer[64];
-    std::snprintf(buffer, sizeof(buffer), "%.10g", value);
+    std::snprintf(buffer, sizeof(buffer), "%.15g", value);
+    if (std::strtod(buffer, nullptr) != value) std::snprintf(buffer, sizeof(buffer), "%.17g", value);
     std::string s = buffer;
     // Keep reals recognisable as reals for the YAML reader.
     if (s.find_first_of(".eE") == std::string::npos && s.find("inf") == std::string::npos &&

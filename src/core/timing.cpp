@@ -28,6 +28,9 @@ std::map<std::string, StageTimer::Summary> StageTimer::Summaries() const {
 
 double Percentile(std::vector<double> values, double fraction) {
   if (values.empty()) return 0.0;
+  // Clamp: a fraction outside [0, 1] (or NaN) would index outside the sample.
+  if (!(fraction > 0.0)) fraction = 0.0;
+  if (fraction > 1.0) fraction = 1.0;
   std::sort(values.begin(), values.end());
   const double pos = fraction * (values.size() - 1);
   const size_t lo = size_t(std::floor(pos));
