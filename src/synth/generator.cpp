@@ -1,0 +1,221 @@
+#include "voom/synth/generator.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <future>
+#include <iomanip>
+#include <sstream>
+#include <thread>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "random.h"
+#include "voom/core/atomic_file.h"
+#include "voom/core/error.h"
+#include "voom/core/progress.h"
+#include "voom/core/timing.h"
+#include "voom/io/object_file.h"
+
+namespace voom::synth {
+
+namespace fs = std::filesystem;
+
+SynthOptions PresetOptions(Preset preset) {
+  SynthOptions o;
+  o.preset = preset;
+  if (preset == Preset::kEasy) {
+    o.frames = 300;
+    o.depth_noise.enabled = false;
+    o.detection.box_jitter_px = 1.0;
+    o.detection.miss_rate = 0.03;
+    o.detection.false_positives = 0.1;
+    o.detection.class_flip_rate = 0.02;
+    o.detection.score_min = 0.5;
+    o.detection.score_max = 0.95;
+    o.detection.fp_score_min = 0.1;
+    o.detection.fp_score_max = 0.4;
+  } else {
+    o.frames = 900;
+    o.depth_noise.enabled = true;
+    o.detection.box_jitter_px = 3.0;
+    o.detection.miss_rate = 0.15;
+    o.detection.false_positives = 0.8;
+    o.detection.class_flip_rate = 0.1;
+    o.detection.score_min = 0.3;
+    o.detection.score_max = 0.9;
+    o.detection.fp_score_min = 0.1;
+    o.detection.fp_score_max = 0.5;
+  }
+  return o;
+}
+
+void SynthOptions::Check() const {
+  if (out_dir.empty()) throw ConfigError("synth: --out is required");
+  if (frames < 1 || frames > 1000000)
+    throw ConfigError("synth: --frames must be in [1, 1000000], got " + std::to_string(frames));
+  if (width < 16 || height < 16 || width > 8192 || height > 8192)
+    throw ConfigError("synth: --width/--height must be in [16, 8192], got " + std::to_string(width) + "x" +
+                      std::to_string(height));
+  if (threads < 0 || threads > 1024) throw ConfigError("synth: --threads must be in [0, 1024]");
+  if (!(fps > 0) || fps > 1000) throw ConfigError("synth: fps must be in (0, 1000]");
+  detection.Check();
+}
+
+PinholeCamera SynthCamera(int width, int height) {
+  PinholeCamera camera;
+  const double sx = width / 640.0, sy = height / 480.0;
+  camera.fx = 517.3 * sx;
+  camera.fy = 516.5 * sy;
+  // Pixel centres at integers: the image edge is at -0.5, so scale about that.
+  camera.cx = (318.6 + 0.5) * sx - 0.5;
+  camera.cy = (255.3 + 0.5) * sy - 0.5;
+  camera.width = width;
+  camera.height = height;
+  return camera;
+}
+
+SystemConfig SynthConfig(const PinholeCamera& camera, double fps) {
+  SystemConfig config;
+  config.camera = camera;
+  config.fps = fps;
+  config.rgb = 1;
+  config.bf = 40.0;
+  config.th_depth = 40.0;
+  config.depth_map_factor = 5000.0;
+  config.source = "voom synth";
+  return config;
+}
+
+double FrameTimestamp(int index, double fps) { return 1000.0 + index / fps; }
+
+std::string FrameName(double timestamp) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.6f.png", timestamp);
+  return buffer;
+}
+
+SynthSetup BuildSynthSetup(Preset preset, uint64_t seed, int frames, int width, int height, double fps) {
+  SynthSetup setup;
+  setup.scene = BuildDefaultScene(seed);
+  setup.camera = SynthCamera(width, height);
+  const std::vector<Rigid3> path = CameraPath(preset, seed, frames, fps);
+  for (int i = 0; i < frames; ++i) setup.trajectory.push_back({FrameTimestamp(i, fps), path[i]});
+  return setup;
+}
+
+namespace {
+
+void WritePng(const std::string& path, const cv::Mat& image) {
+  AtomicPath atomic(path);
+  bool ok = false;
+  try {
+    // Level 1: a third of the default's encoding time for ~10% larger files.
+    ok = cv::imwrite(atomic.temp(), image, {cv::IMWRITE_PNG_COMPRESSION, 1});
+  } catch (const cv::Exception& e) {
+    throw OutputError("cannot write " + path + ": " + e.what());
+  }
+  if (!ok) throw OutputError("cannot write " + path);
+  atomic.Commit();
+}
+
+void WriteList(const std::string& path, const std::string& header, const std::vector<std::string>& lines) {
+  WriteFileAtomically(path, [&](std::ostream& out) {
+    out << header;
+    for (const auto& line : lines) out << line << "\n";
+  });
+}
+
+}  // namespace
+
+SynthReport GenerateSequence(const SynthOptions& options) {
+  options.Check();
+  const auto start = std::chrono::steady_clock::now();
+  const int threads =
+      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+
+  const std::string out = options.out_dir;
+  EnsureDirectory(out);
+  // Lists go last; remove old ones first so a crash never leaves a complete-looking folder.
+  for (const char* name : {"associations.txt", "rgb.txt", "depth.txt"}) {
+    std::error_code ec;
+    fs::remove(fs::path(out) / name, ec);
+    if (ec) throw OutputError("cannot remove stale " + (fs::path(out) / name).string() + ": " + ec.message());
+  }
+  EnsureDirectory(out + "/rgb");
+  EnsureDirectory(out + "/depth");
+
+  const SynthSetup setup =
+      BuildSynthSetup(options.preset, options.seed, options.frames, options.width, options.height, options.fps);
+  const SystemConfig config = SynthConfig(setup.camera, options.fps);
+
+  std::vector<int> categories;
+  for (const auto& object : setup.scene.objects()) categories.push_back(object.category);
+
+  DetectionFile detections;
+  std::vector<std::string> rgb_lines, depth_lines, association_lines;
+  std::vector<double> render_ms, write_ms;
+  std::future<double> pending_write;
+
+  Progress progress("synth", size_t(options.frames));
+  for (int i = 0; i < options.frames; ++i) {
+    const StampedPose& stamped = setup.trajectory[i];
+    const std::string name = FrameName(stamped.timestamp);
+    const auto render_start = std::chrono::steady_clock::now();
+    RenderOptions render_options;
+    render_options.threads = threads;
+    render_options.depth_noise = options.depth_noise;
+    render_options.noise_seed = HashCombine(options.seed, 0xde9a7, uint64_t(i));
+    RenderedFrame frame = RenderFrame(setup.scene, setup.camera, stamped.world_from_cam, render_options);
+    const std::vector<InstanceDetection> truth =
+        DetectInstances(frame.instances, setup.scene, options.detection.min_visible_pixels);
+    FrameDetections frame_detections;
+    frame_detections.file_name = name;
+    frame_detections.detections = ApplyDetectionNoise(truth, options.detection, categories, options.width,
+                                                       options.height, options.seed, i);
+    detections.Add(std::move(frame_detections));
+    render_ms.push_back(MillisecondsSince(render_start));
+
+    // PNG encoding of this frame overlaps the ray casting of the next one.
+    if (pending_write.valid()) write_ms.push_back(pending_write.get());
+    cv::Mat depth16 = DepthToU16(frame.depth, config.depth_map_factor);
+    cv::Mat color = frame.color;
+    pending_write = std::async(std::launch::async, [out, name, color, depth16] {
+      const auto write_start = std::chrono::steady_clock::now();
+      WritePng(out + "/rgb/" + name, color);
+      WritePng(out + "/depth/" + name, depth16);
+      return MillisecondsSince(write_start);
+    });
+
+    std::ostringstream t;
+    t << std::fixed << std::setprecision(6) << stamped.timestamp;
+    rgb_lines.push_back(t.str() + " rgb/" + name);
+    depth_lines.push_back(t.str() + " depth/" + name);
+    association_lines.push_back(t.str() + " rgb/" + name + " " + t.str() + " depth/" + name);
+    progress.Update(size_t(i + 1));
+  }
+  if (pending_write.valid()) write_ms.push_back(pending_write.get());
+  progress.Finish();
+
+  WriteTumTrajectory(out + "/groundtruth.txt", setup.trajectory);
+  config.Save(out + "/camera.yaml");
+  WriteObjectFile(out + "/objects_gt.json", setup.scene.ObjectRecords(), false);
+  detections.Write(out + "/detections.json");
+  const std::string note = std::string("# voom synth, preset ") + PresetName(options.preset) + ", seed " +
+                           std::to_string(options.seed) + "\n";
+  WriteList(out + "/rgb.txt", note + "# timestamp filename\n", rgb_lines);
+  WriteList(out + "/depth.txt", note + "# timestamp filename\n", depth_lines);
+  WriteList(out + "/associations.txt", "", association_lines);
+
+  SynthReport report;
+  report.frames = options.frames;
+  report.detections = detections.NumDetections();
+  report.seconds = MillisecondsSince(start) / 1000.0;
+  report.frames_per_second = report.seconds > 0 ? options.frames / report.seconds : 0;
+  report.render_ms_median = Percentile(render_ms, 0.5);
+  report.write_ms_median = Percentile(write_ms, 0.5);
+  return report;
+}
+
+}  // namespace voom::synth

@@ -1,0 +1,244 @@
+#include "voom/synth/render.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <thread>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "random.h"
+#include "texture.h"
+#include "voom/core/error.h"
+
+namespace voom::synth {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kRowBlock = 8;  // rows per work unit; blocks are dealt round-robin to threads
+
+// Per-view copy of a primitive with its ray origin already in the local frame.
+struct PreparedPrimitive {
+  const Primitive* primitive;
+  Eigen::Matrix3d local_from_world;
+  Eigen::Vector3d origin_local;
+  // Bounding sphere (world centre minus ray origin, squared radius); planes have none.
+  bool has_sphere = false;
+  Eigen::Vector3d center_from_origin;
+  double radius2 = 0;
+};
+
+std::vector<PreparedPrimitive> Prepare(const SynthScene& scene, const Eigen::Vector3d& origin_world) {
+  std::vector<PreparedPrimitive> prepared;
+  // Planes first: they are cheap and give a bound that culls the rest.
+  for (int pass = 0; pass < 2; ++pass) {
+    for (const Primitive& prim : scene.primitives()) {
+      if ((prim.shape == Shape::kPlane) != (pass == 0)) continue;
+      PreparedPrimitive p;
+      p.primitive = &prim;
+      p.local_from_world = prim.world_from_local.RotationMatrix().transpose();
+      p.origin_local = p.local_from_world * (origin_world - prim.world_from_local.translation());
+      if (prim.shape != Shape::kPlane) {
+        const double radius = prim.shape == Shape::kBox ? prim.half_size.norm() : prim.half_size.maxCoeff();
+        p.center_from_origin = prim.world_from_local.translation() - origin_world;
+        p.radius2 = radius * radius;
+        // No culling when the camera is inside the sphere (cannot happen on the default
+        // paths, but keeps the renderer correct for any pose).
+        p.has_sphere = p.center_from_origin.squaredNorm() > p.radius2;
+      }
+      prepared.push_back(p);
+    }
+  }
+  return prepared;
+}
+
+struct PixelHit {
+  double s = kInf;  // ray parameter; the camera ray has d_cam.z = 1, so s is the depth z
+  const PreparedPrimitive* prim = nullptr;
+  Eigen::Vector3d normal_local;
+};
+
+inline PixelHit Trace(const std::vector<PreparedPrimitive>& prepared, const Eigen::Vector3d& d) {
+  PixelHit best;
+  const double dd = d.squaredNorm();
+  for (const PreparedPrimitive& p : prepared) {
+    if (p.has_sphere) {
+      // Ray-sphere rejection: closest approach of the ray to the centre and entry point.
+      const double b = d.dot(p.center_from_origin);
+      if (b <= 0) continue;
+      const double h2 = p.center_from_origin.squaredNorm() - b * b / dd;
+      if (h2 > p.radius2) continue;
+      const double s_enter = (b - std::sqrt((p.radius2 - h2) * dd)) / dd;
+      if (s_enter > best.s) continue;
+    }
+    const Eigen::Vector3d dl = p.local_from_world * d;
+    Eigen::Vector3d normal;
+    double s = -1;
+    switch (p.primitive->shape) {
+      case Shape::kPlane: s = IntersectPlaneLocal(p.origin_local, dl, 1e-9, &normal); break;
+      case Shape::kBox: s = IntersectBoxLocal(p.origin_local, dl, p.primitive->half_size, 1e-9, &normal); break;
+      case Shape::kEllipsoid:
+        s = IntersectEllipsoidLocal(p.origin_local, dl, p.primitive->half_size, 1e-9, &normal);
+        break;
+    }
+    if (s > 0 && s < best.s) {
+      best.s = s;
+      best.prim = &p;
+      best.normal_local = normal;
+    }
+  }
+  return best;
+}
+
+// Fixed light: directional key light plus a sky term, so appearance depends only on the
+// surface orientation, never on the viewpoint.
+inline float Shade(const Eigen::Vector3d& normal_world) {
+  static const Eigen::Vector3d light = Eigen::Vector3d(0.3, -0.5, 1.0).normalized();
+  const double key = std::max(0.0, normal_world.dot(light));
+  const double sky = 0.5 + 0.5 * normal_world.z();
+  return float(0.38 + 0.42 * key + 0.2 * sky);
+}
+
+inline uint8_t ToByte(float v) {
+  const float x = v * 255.0f + 0.5f;
+  return uint8_t(x < 0 ? 0 : (x > 255 ? 255 : x));
+}
+
+template <class Fn>
+void ParallelRows(int rows, int threads, Fn&& fn) {
+  const int blocks = (rows + kRowBlock - 1) / kRowBlock;
+  threads = std::max(1, std::min(threads, blocks));
+  auto work = [&](int k) {
+    for (int block = k; block < blocks; block += threads) {
+      const int v1 = std::min(rows, (block + 1) * kRowBlock);
+      for (int v = block * kRowBlock; v < v1; ++v) fn(v);
+    }
+  };
+  if (threads == 1) {
+    work(0);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int k = 1; k < threads; ++k) pool.emplace_back(work, k);
+  work(0);
+  for (auto& t : pool) t.join();
+}
+
+// Kinect-like depth: readings lost outside the range, at grazing incidence, at depth
+// edges and at random; the rest perturbed in disparity d = fb / z by Gaussian noise and
+// quantised to the sensor's disparity step, z' = fb / q(d + n). This makes
+// sigma_z = sigma_d z^2 / fb, growing with z^2 as the Kinect's.
+void CorruptDepth(const cv::Mat& clean, const cv::Mat& incidence_cos, const DepthNoiseOptions& noise,
+                  uint64_t seed, int threads, cv::Mat* out) {
+  const int w = clean.cols, h = clean.rows;
+  *out = cv::Mat::zeros(h, w, CV_32F);
+  ParallelRows(h, threads, [&](int v) {
+    const float* row = clean.ptr<float>(v);
+    const float* cosr = incidence_cos.ptr<float>(v);
+    float* dst = out->ptr<float>(v);
+    for (int u = 0; u < w; ++u) {
+      const double z = row[u];
+      if (!(z >= noise.min_depth && z <= noise.max_depth)) continue;
+      if (cosr[u] < noise.grazing_cos) continue;
+      Rng rng(HashCombine(seed, uint64_t(v) * uint64_t(w) + uint64_t(u)));
+      if (rng.Bernoulli(noise.random_dropout)) continue;
+      double jump = 0;
+      if (u > 0) jump = std::max(jump, std::abs(row[u - 1] - z));
+      if (u + 1 < w) jump = std::max(jump, std::abs(row[u + 1] - z));
+      if (v > 0) jump = std::max(jump, std::abs(clean.ptr<float>(v - 1)[u] - z));
+      if (v + 1 < h) jump = std::max(jump, std::abs(clean.ptr<float>(v + 1)[u] - z));
+      const double edge_draw = rng.Uniform();
+      if (jump > noise.edge_jump * z && edge_draw < noise.edge_dropout) continue;
+      const double disparity = noise.baseline_fx / z + noise.disparity_sigma * rng.Normal();
+      const double quantised = std::round(disparity / noise.disparity_step) * noise.disparity_step;
+      if (quantised <= 0) continue;
+      dst[u] = float(noise.baseline_fx / quantised);
+    }
+  });
+}
+
+}  // namespace
+
+RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera,
+                          const Rigid3& world_from_cam, const RenderOptions& options) {
+  if (camera.width <= 0 || camera.height <= 0 || !(camera.fx > 0) || !(camera.fy > 0))
+    throw ConfigError("synth: camera needs a positive size and focal length");
+  if (scene.primitives().empty()) throw ConfigError("synth: empty scene");
+  for (const auto& object : scene.objects())
+    if (object.id > 255) throw ConfigError("synth: at most 255 objects fit the 8-bit instance mask");
+
+  const int w = camera.width, h = camera.height;
+  RenderedFrame frame;
+  frame.color.create(h, w, CV_8UC3);
+  frame.depth.create(h, w, CV_32F);
+  frame.instances.create(h, w, CV_8U);
+  cv::Mat incidence_cos(h, w, CV_32F);
+
+  const Eigen::Vector3d origin = world_from_cam.translation();
+  const Eigen::Matrix3d world_from_cam_rotation = world_from_cam.RotationMatrix();
+  const std::vector<PreparedPrimitive> prepared = Prepare(scene, origin);
+  const double inv_fx = 1.0 / camera.fx, inv_fy = 1.0 / camera.fy;
+  const float mean_focal = float(0.5 * (camera.fx + camera.fy));
+
+  ParallelRows(h, options.threads, [&](int v) {
+    uint8_t* color = frame.color.ptr<uint8_t>(v);
+    float* depth = frame.depth.ptr<float>(v);
+    uint8_t* ids = frame.instances.ptr<uint8_t>(v);
+    float* cosr = incidence_cos.ptr<float>(v);
+    const double y = (v - camera.cy) * inv_fy;
+    for (int u = 0; u < w; ++u) {
+      const Eigen::Vector3d dir_cam((u - camera.cx) * inv_fx, y, 1.0);
+      const Eigen::Vector3d dir = world_from_cam_rotation * dir_cam;
+      const PixelHit hit = Trace(prepared, dir);
+      if (!hit.prim) {
+        color[3 * u] = color[3 * u + 1] = color[3 * u + 2] = 0;
+        depth[u] = 0;
+        ids[u] = 0;
+        cosr[u] = 0;
+        continue;
+      }
+      const Primitive& prim = *hit.prim->primitive;
+      Eigen::Vector3d normal = (prim.world_from_local.rotation() * hit.normal_local).normalized();
+      const double dir_norm = dir.norm();
+      double cos_in = normal.dot(dir) / dir_norm;
+      if (cos_in > 0) normal = -normal;
+      cos_in = std::abs(cos_in);
+      const Eigen::Vector3d point_local = hit.prim->origin_local + hit.s * (hit.prim->local_from_world * dir);
+      // Metres per pixel on the surface, stretched by the incidence (clamped at ~80 deg).
+      const float footprint =
+          float(hit.s * dir_norm / mean_focal / std::max(cos_in, 0.17));
+      const Eigen::Vector3f albedo = SurfaceAlbedo(prim, point_local, hit.normal_local, footprint);
+      const float light = Shade(normal);
+      color[3 * u + 0] = ToByte(albedo.z() * light);  // BGR
+      color[3 * u + 1] = ToByte(albedo.y() * light);
+      color[3 * u + 2] = ToByte(albedo.x() * light);
+      depth[u] = float(hit.s);
+      ids[u] = uint8_t(prim.object_id);
+      cosr[u] = float(cos_in);
+    }
+  });
+
+  if (options.depth_noise.enabled) {
+    cv::Mat noisy;
+    CorruptDepth(frame.depth, incidence_cos, options.depth_noise, options.noise_seed, options.threads, &noisy);
+    frame.depth = noisy;
+  }
+  return frame;
+}
+
+cv::Mat DepthToU16(const cv::Mat& depth_m, double factor) {
+  cv::Mat out(depth_m.rows, depth_m.cols, CV_16U);
+  for (int v = 0; v < depth_m.rows; ++v) {
+    const float* src = depth_m.ptr<float>(v);
+    uint16_t* dst = out.ptr<uint16_t>(v);
+    for (int u = 0; u < depth_m.cols; ++u) {
+      const double value = std::round(double(src[u]) * factor);
+      dst[u] = src[u] > 0 ? uint16_t(std::min(65535.0, std::max(0.0, value))) : 0;
+    }
+  }
+  return out;
+}
+
+}  // namespace voom::synth
