@@ -1,7 +1,9 @@
 #include "voom/tracking/pose_optimizer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <memory>
 
 #include <ceres/ceres.h>
@@ -11,6 +13,13 @@
 
 namespace voom {
 namespace {
+
+// CPU time of the calling thread: on a loaded machine wall time overstates the cost.
+double ThreadCpuMilliseconds() {
+  timespec now{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
+  return 1e3 * static_cast<double>(now.tv_sec) + 1e-6 * static_cast<double>(now.tv_nsec);
+}
 
 bool IsStereo(const PoseObservation& observation) { return observation.u_right >= 0.0; }
 
@@ -35,12 +44,14 @@ PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
                                     std::vector<PoseObservation>& observations,
                                     const PoseOptimizerOptions& options) {
   const auto start = std::chrono::steady_clock::now();
+  const double cpu_start = ThreadCpuMilliseconds();
   PoseOptimizationResult result;
   result.cam_from_world = initial_cam_from_world;
   const int num_observations = static_cast<int>(observations.size());
   if (num_observations < options.min_observations || !initial_cam_from_world.IsFinite()) {
     result.num_inliers = num_observations;
     result.time_ms = MillisecondsSince(start);
+    result.cpu_ms = ThreadCpuMilliseconds() - cpu_start;
     return result;
   }
 
@@ -113,7 +124,7 @@ PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
     if (active_rows >= 6) {
       ceres::Solver::Summary summary;
       ceres::Solve(solver_options, &problem, &summary);
-      result.num_iterations += static_cast<int>(summary.iterations.size()) - 1;
+      result.num_iterations += std::max(0, static_cast<int>(summary.iterations.size()) - 1);
       result.final_cost = summary.final_cost;
       if (!summary.IsSolutionUsable()) {
         std::copy(initial_block, initial_block + 7, pose_block);
@@ -144,6 +155,7 @@ PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
     }
   }
   result.time_ms = MillisecondsSince(start);
+  result.cpu_ms = ThreadCpuMilliseconds() - cpu_start;
   return result;
 }
 

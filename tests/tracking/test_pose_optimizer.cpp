@@ -324,9 +324,9 @@ TEST(PoseOptimizer, RecoversPerturbedPoseAndFlagsGrossOutliers) {
     EXPECT_EQ(result.num_outliers, flagged);
     EXPECT_EQ(result.num_inliers + result.num_outliers, 500);
     std::printf("[pose] trial %d: t_err %.2f mm, r_err %.4f deg, recall %.3f, precision %.3f, "
-                "inliers %d, iterations %d, %.3f ms\n",
+                "inliers %d, iterations %d, %.3f ms (cpu %.3f ms)\n",
                 trial, 1000.0 * t_error, r_error, recall, precision, result.num_inliers,
-                result.num_iterations, result.time_ms);
+                result.num_iterations, result.time_ms, result.cpu_ms);
   }
 }
 
@@ -422,18 +422,19 @@ TEST(PoseOptimizer, Timing) {
   std::mt19937 rng(13);
   const Rigid3 true_cam_from_world = TestCamFromWorld();
   for (int count : {300, 600}) {
-    std::vector<double> times;
+    std::vector<double> times, cpu_times;
     for (int trial = 0; trial < 30; ++trial) {
       SyntheticMatches matches = MakeMatches(true_cam_from_world, count, 0.6, 0.2, rng);
       const Rigid3 initial = Perturb(true_cam_from_world, 0.05, 3.0 * M_PI / 180.0, rng);
       const PoseOptimizationResult result = OptimizePose(initial, TestIntrinsics(), matches.observations);
       times.push_back(result.time_ms);
+      cpu_times.push_back(result.cpu_ms);
     }
-    const double median = Percentile(times, 0.5);
-    std::printf("[pose] %d observations: median %.3f ms, p90 %.3f ms\n", count, median,
-                Percentile(times, 0.9));
+    const double cpu_median = Percentile(cpu_times, 0.5);
+    std::printf("[pose] %d observations: cpu median %.3f ms, p90 %.3f ms; wall median %.3f ms\n", count,
+                cpu_median, Percentile(cpu_times, 0.9), Percentile(times, 0.5));
     // Generous bound: the machine is shared; the figure above is what to read.
-    EXPECT_LT(median, 20.0);
+    EXPECT_LT(cpu_median, 10.0);
   }
 }
 

@@ -74,7 +74,8 @@ struct PoseOptimizationResult {
   int num_rounds = 0;      // rounds actually run
   int num_iterations = 0;  // solver iterations over all rounds
   double final_cost = 0.0;  // 0.5 sum of (robustified) chi2 over the inliers of the last round
-  double time_ms = 0.0;
+  double time_ms = 0.0;  // wall clock
+  double cpu_ms = 0.0;   // CPU time of the calling thread (the solvers run single-threaded by default)
 };
 
 // Optimises the pose; writes each observation's `outlier` flag. Never throws for bad geometry:
