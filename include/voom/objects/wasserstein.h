@@ -73,6 +73,32 @@ void DualConicToGaussian(const Matrix3T<T>& dual_conic, Vector2T<T>* mean, Matri
   *covariance = sigma;
 }
 
+// A residual vector r (6) with |r|^2 = W2^2 exactly, smooth where W2 is (for least
+// squares; sqrt(W2^2) is not differentiable at 0). r = [mu1 - mu2; vec(A - B U)] with
+// A = S1^1/2, B = S2^1/2 and U the rotation maximising tr(U^T B A): since
+// |A - B U|_F^2 = tr S1 + tr S2 - 2 tr(U^T B A) and, det(B A) > 0, the maximum over
+// rotations is the nuclear norm |B A|_* = tr (A S2 A)^1/2, the Bures term. In 2D,
+// U = R(phi), (cos phi, sin phi) ~ (N00 + N11, N10 - N01), N = B A (tr N > 0 for SPD).
+template <typename T>
+void WassersteinResidual(const Vector2T<T>& mu1, const Matrix2T<T>& s1, const Vector2T<T>& mu2,
+                         const Matrix2T<T>& s2, T* residual) {
+  using std::sqrt;
+  const Matrix2T<T> a = SqrtSpd2<T>(s1);
+  const Matrix2T<T> b = SqrtSpd2<T>(s2);
+  const Matrix2T<T> n = b * a;
+  const T c = n(0, 0) + n(1, 1), s = n(1, 0) - n(0, 1);
+  const T norm = sqrt(c * c + s * s);
+  Matrix2T<T> u;
+  u << c / norm, -s / norm, s / norm, c / norm;
+  const Matrix2T<T> d = a - b * u;
+  residual[0] = mu1(0) - mu2(0);
+  residual[1] = mu1(1) - mu2(1);
+  residual[2] = d(0, 0);
+  residual[3] = d(0, 1);
+  residual[4] = d(1, 0);
+  residual[5] = d(1, 1);
+}
+
 double WassersteinSquared(const Ellipse& e1, const Ellipse& e2);
 // exp(-sqrt(W2^2) / constant), constant in pixels (DESIGN: C = 10).
 double NormalisedWasserstein(const Ellipse& e1, const Ellipse& e2, double constant = 10.0);

@@ -1,0 +1,489 @@
+#include "voom/objects/object_map.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace voom {
+
+int Object::Category() const {
+  std::map<int, std::pair<int, double>> votes;  // category -> (count, summed score)
+  for (const auto& o : observations) {
+    auto& v = votes[o.category];
+    v.first += 1;
+    v.second += o.score;
+  }
+  int best = observations.empty() ? 0 : observations.front().category;
+  std::pair<int, double> best_vote{-1, -1.0};
+  for (const auto& [category, vote] : votes) {
+    if (vote > best_vote) {
+      best_vote = vote;
+      best = category;
+    }
+  }
+  return best;
+}
+
+double Object::Score() const {
+  if (observations.empty()) return 0.0;
+  double sum = 0;
+  for (const auto& o : observations) sum += o.score;
+  return sum / double(observations.size());
+}
+
+bool Object::ObservedIn(int64_t keyframe_id) const {
+  return std::any_of(observations.begin(), observations.end(),
+                     [&](const ObjectObservation& o) { return o.keyframe_id == keyframe_id; });
+}
+
+ObjectMapOptions ObjectMapOptions::FromConfig(const ObjectOptions& objects) {
+  ObjectMapOptions options;
+  options.objects = objects;
+  options.association = ParseAssociationMethod(objects.association);
+  options.observation = ParseObservationModel(objects.observation);
+  options.refinement.model = options.observation;
+  return options;
+}
+
+ObjectMap::ObjectMap(ObjectMapOptions options) : options_(std::move(options)) {
+  options_.refinement.model = options_.observation;
+}
+
+std::vector<ObjectProjection> ObjectMap::VisibleObjectsLocked(const Rigid3& cam_from_world,
+                                                              const PinholeCamera& camera) const {
+  std::vector<ObjectProjection> visible;
+  for (const auto& [id, object] : objects_) {
+    const ProjectionResult p = ProjectEllipsoid(object.ellipsoid, cam_from_world, camera, options_.min_depth);
+    if (!p.visible()) continue;
+    visible.push_back({id, object.Category(), p.ellipse});
+  }
+  return visible;
+}
+
+std::vector<ObjectProjection> ObjectMap::VisibleObjects(const Rigid3& cam_from_world,
+                                                        const PinholeCamera& camera) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return VisibleObjectsLocked(cam_from_world, camera);
+}
+
+std::vector<int64_t> ObjectMap::Associate(const Rigid3& cam_from_world, const PinholeCamera& camera,
+                                          const std::vector<ObjectDetection>& detections) const {
+  std::vector<ObjectProjection> visible;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    visible = VisibleObjectsLocked(cam_from_world, camera);
+  }
+  const std::vector<int> match =
+      AssociateDetections(detections, visible, options_.association, options_.observation, options_.objects);
+  std::vector<int64_t> ids(detections.size(), -1);
+  for (size_t i = 0; i < match.size(); ++i) {
+    if (match[i] >= 0) ids[i] = visible[match[i]].object_id;
+  }
+  return ids;
+}
+
+std::optional<Ellipsoid> ObjectMap::InitializeObject(const KeyframeObjectsInput& input,
+                                                     const ObjectDetection& detection) const {
+  if (!input.depth.empty() && input.depth.type() == CV_32F) {
+    auto init = InitializeEllipsoidFromDepth(input.depth, detection.raw_box, input.camera, input.world_from_cam,
+                                             options_.world_up, options_.init);
+    if (init) return init->ellipsoid;
+  }
+  // No usable depth: the map points inside the shrunk box, through the same robust test.
+  const Rigid3 cam_from_world = input.world_from_cam.Inverse();
+  const double sx = options_.init.box_shrink * detection.box.Width();
+  const double sy = options_.init.box_shrink * detection.box.Height();
+  const Box shrunk{detection.box.x1 + sx, detection.box.y1 + sy, detection.box.x2 - sx, detection.box.y2 - sy};
+  std::vector<Eigen::Vector3d> points;
+  std::vector<double> depths;
+  for (const auto& mp : input.map_points) {
+    if (!shrunk.Contains(mp.pixel)) continue;
+    const Eigen::Vector3d p = cam_from_world * mp.position;
+    if (p.z() <= options_.init.min_depth) continue;
+    points.push_back(p);
+    depths.push_back(p.z());
+  }
+  if (points.size() < 5) return std::nullopt;
+  std::vector<double> sorted = depths;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  for (auto& d : sorted) d = std::abs(d - median);
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double band = std::max(options_.init.mad_factor * 1.4826 * sorted[sorted.size() / 2], options_.init.min_depth_band);
+  std::vector<Eigen::Vector3d> kept;
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (std::abs(depths[i] - median) <= band) kept.push_back(points[i]);
+  }
+  SingleViewInitOptions sparse = options_.init;
+  sparse.min_points = 5;
+  auto init = InitializeEllipsoidFromPoints(kept, input.world_from_cam, options_.world_up, sparse);
+  if (!init) return std::nullopt;
+  // Few points: take the lateral size from the box at the centre depth instead.
+  Ellipsoid e = init->ellipsoid;
+  const double z = (cam_from_world * e.center).z();
+  if (z > options_.min_depth) {
+    const double ax = 0.5 * detection.box.Width() * z / input.camera.fx;
+    const double az = 0.5 * detection.box.Height() * z / input.camera.fy;
+    e.axes = Eigen::Vector3d(std::max(ax, options_.init.min_axis), std::max(std::min(ax, az), options_.init.min_axis),
+                             std::max(az, options_.init.min_axis));
+  }
+  return e;
+}
+
+bool ObjectMap::Mergeable(const Object& a, const Object& b) const {
+  const bool a_in_b = b.ellipsoid.Contains(a.ellipsoid.center);
+  const bool b_in_a = a.ellipsoid.Contains(b.ellipsoid.center);
+  if (a_in_b && b_in_a) return true;
+  if (!a_in_b && !b_in_a) return false;
+  return EllipsoidIoU(a.ellipsoid, b.ellipsoid) >= options_.merge_iou;
+}
+
+void ObjectMap::MergeInto(Object& a, Object& b, KeyframeObjectsResult* result) {
+  for (const auto& o : b.observations) {
+    auto same = std::find_if(a.observations.begin(), a.observations.end(),
+                             [&](const ObjectObservation& x) { return x.keyframe_id == o.keyframe_id; });
+    if (same == a.observations.end()) {
+      a.observations.push_back(o);
+    } else if (o.score > same->score) {
+      *same = o;
+    }
+  }
+  for (int64_t p : b.map_point_ids) {
+    a.map_point_ids.insert(p);
+    point_owner_[p] = a.id;
+  }
+  a.last_seen_keyframe_count = std::max(a.last_seen_keyframe_count, b.last_seen_keyframe_count);
+  if (result) {
+    result->merged.emplace_back(b.id, a.id);
+    for (auto& id : result->detection_objects) {
+      if (id == b.id) id = a.id;
+    }
+    for (auto& [point, object] : result->attached) {
+      if (object == b.id) object = a.id;
+    }
+  }
+  objects_.erase(b.id);
+}
+
+void ObjectMap::EraseObject(int64_t id, std::vector<int64_t>* detached_points) {
+  auto it = objects_.find(id);
+  if (it == objects_.end()) return;
+  for (int64_t p : it->second.map_point_ids) {
+    auto owner = point_owner_.find(p);
+    if (owner != point_owner_.end() && owner->second == id) {
+      point_owner_.erase(owner);
+      if (detached_points) detached_points->push_back(p);
+    }
+  }
+  objects_.erase(it);
+}
+
+KeyframeObjectsResult ObjectMap::AddKeyframe(const KeyframeObjectsInput& input) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  KeyframeObjectsResult result;
+  const int64_t now = ++keyframe_count_;
+  const PinholeCamera intrinsics = input.camera.Undistorted();
+  keyframes_[input.keyframe_id] = {input.world_from_cam, intrinsics};
+  if (!default_camera_) default_camera_ = intrinsics;
+  const Rigid3 cam_from_world = input.world_from_cam.Inverse();
+
+  result.detection_objects.assign(input.detections.size(), -1);
+  std::set<int64_t> touched;
+  auto observe = [&](Object& object, const ObjectDetection& d) {
+    ObjectObservation obs{input.keyframe_id, d.category, d.score, d.ellipse, d.box};
+    auto same = std::find_if(object.observations.begin(), object.observations.end(),
+                             [&](const ObjectObservation& x) { return x.keyframe_id == input.keyframe_id; });
+    if (same == object.observations.end()) {
+      object.observations.push_back(obs);
+    } else if (obs.score > same->score) {
+      *same = obs;
+    }
+    object.last_seen_keyframe_count = now;
+    touched.insert(object.id);
+  };
+
+  // 1. Associated detections.
+  for (size_t i = 0; i < input.detections.size(); ++i) {
+    const int64_t id = i < input.associations.size() ? input.associations[i] : -1;
+    auto it = id >= 0 ? objects_.find(id) : objects_.end();
+    if (it == objects_.end()) continue;
+    observe(it->second, input.detections[i]);
+    result.detection_objects[i] = id;
+  }
+
+  // 2. New objects from unmatched detections with enough map points inside the box.
+  for (size_t i = 0; i < input.detections.size(); ++i) {
+    if (result.detection_objects[i] >= 0) continue;
+    const ObjectDetection& d = input.detections[i];
+    int inside = 0;
+    for (const auto& mp : input.map_points) inside += d.box.Contains(mp.pixel) ? 1 : 0;
+    if (inside < options_.objects.min_points_new_object) continue;
+    auto ellipsoid = InitializeObject(input, d);
+    if (!ellipsoid) continue;
+    // The new object must project into this keyframe (sanity of the initialisation).
+    if (!ProjectEllipsoid(*ellipsoid, cam_from_world, intrinsics, options_.min_depth).visible()) continue;
+    Object object;
+    object.id = next_id_++;
+    object.ellipsoid = *ellipsoid;
+    const int64_t id = object.id;
+    objects_.emplace(id, std::move(object));
+    observe(objects_.at(id), d);
+    result.detection_objects[i] = id;
+    result.created.push_back(id);
+  }
+
+  // 3. Refine what this keyframe observed.
+  if (options_.refine_on_keyframe) {
+    for (int64_t id : touched) {
+      auto it = objects_.find(id);
+      if (it != objects_.end() && RefineLocked(it->second, nullptr).refined) ++result.refined;
+    }
+  }
+
+  // 4. Merge duplicates of one physical object (the touched ones against all others).
+  for (int64_t id : touched) {
+    auto it = objects_.find(id);
+    if (it == objects_.end()) continue;
+    for (auto other = objects_.begin(); other != objects_.end();) {
+      if (other->first == id || !Mergeable(it->second, other->second)) {
+        ++other;
+        continue;
+      }
+      Object& a = it->second;
+      Object& b = other->second;
+      ++other;  // b is erased by MergeInto
+      // Keep the better-established object (more keyframes; then the older one).
+      const bool keep_a = a.NumKeyframes() > b.NumKeyframes() || (a.NumKeyframes() == b.NumKeyframes() && a.id < b.id);
+      if (keep_a) {
+        MergeInto(a, b, &result);
+      } else {
+        const int64_t kept_id = b.id;
+        MergeInto(b, a, &result);
+        it = objects_.find(kept_id);
+        break;
+      }
+    }
+    if (it != objects_.end() && options_.refine_on_keyframe && it->second.NumKeyframes() >= options_.refinement.min_observations) {
+      RefineLocked(it->second, nullptr);
+    }
+  }
+
+  // 5. Attach this keyframe's map points to the observed objects containing them.
+  std::vector<int64_t> observed_here;
+  for (const auto& [id, object] : objects_) {
+    if (object.ObservedIn(input.keyframe_id)) observed_here.push_back(id);
+  }
+  for (const auto& mp : input.map_points) {
+    int64_t best = -1;
+    double best_radius = options_.attach_inflation;
+    for (int64_t id : observed_here) {
+      const double r = objects_.at(id).ellipsoid.NormalisedRadius(mp.position);
+      if (r <= best_radius) {
+        best_radius = r;
+        best = id;
+      }
+    }
+    if (best < 0) continue;
+    auto owner = point_owner_.find(mp.id);
+    if (owner != point_owner_.end()) {
+      if (owner->second == best) continue;
+      auto previous = objects_.find(owner->second);
+      // A point stays with its object unless it is deeper inside the new one.
+      if (previous != objects_.end() && previous->second.ellipsoid.NormalisedRadius(mp.position) <= best_radius) continue;
+      if (previous != objects_.end()) previous->second.map_point_ids.erase(mp.id);
+    }
+    point_owner_[mp.id] = best;
+    objects_.at(best).map_point_ids.insert(mp.id);
+    result.attached.emplace_back(mp.id, best);
+  }
+
+  // 6. Cull objects seen in too few keyframes, long enough ago.
+  std::vector<int64_t> cull;
+  for (const auto& [id, object] : objects_) {
+    if (object.NumKeyframes() <= options_.objects.cull_min_keyframes &&
+        now - object.last_seen_keyframe_count >= options_.objects.cull_after_keyframes) {
+      cull.push_back(id);
+    }
+  }
+  for (int64_t id : cull) {
+    EraseObject(id, &result.detached_points);
+    result.culled.push_back(id);
+    for (auto& d : result.detection_objects) {
+      if (d == id) d = -1;
+    }
+  }
+  return result;
+}
+
+RefinementSummary ObjectMap::RefineLocked(Object& object, const KeyframePoseLookup& lookup) {
+  std::vector<RefinementObservation> observations;
+  for (const auto& o : object.observations) {
+    auto kf = keyframes_.find(o.keyframe_id);
+    std::optional<Rigid3> world_from_cam;
+    if (lookup) world_from_cam = lookup(o.keyframe_id);
+    if (!world_from_cam && kf != keyframes_.end()) world_from_cam = kf->second.world_from_cam;
+    if (!world_from_cam) continue;
+    const PinholeCamera* camera = kf != keyframes_.end() ? &kf->second.camera
+                                                         : (default_camera_ ? &*default_camera_ : nullptr);
+    if (camera == nullptr) continue;
+    observations.push_back({world_from_cam->Inverse(), *camera, o.Observed(options_.observation)});
+  }
+  RefinementOptions refinement = options_.refinement;
+  refinement.model = options_.observation;
+  return RefineEllipsoid(observations, &object.ellipsoid, refinement);
+}
+
+RefinementSummary ObjectMap::Refine(int64_t object_id, const KeyframePoseLookup& lookup) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = objects_.find(object_id);
+  if (it == objects_.end()) return {};
+  return RefineLocked(it->second, lookup);
+}
+
+int ObjectMap::RefineAll(const KeyframePoseLookup& lookup) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  int refined = 0;
+  for (auto& [id, object] : objects_) refined += RefineLocked(object, lookup).refined ? 1 : 0;
+  return refined;
+}
+
+void ObjectMap::UpdateKeyframePose(int64_t keyframe_id, const Rigid3& world_from_cam) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = keyframes_.find(keyframe_id);
+  if (it != keyframes_.end()) {
+    it->second.world_from_cam = world_from_cam;
+  } else if (default_camera_) {
+    keyframes_[keyframe_id] = {world_from_cam, *default_camera_};
+  }
+}
+
+std::vector<int64_t> ObjectMap::RemoveKeyframe(int64_t keyframe_id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  keyframes_.erase(keyframe_id);
+  std::vector<int64_t> removed;
+  for (auto& [id, object] : objects_) {
+    auto& obs = object.observations;
+    obs.erase(std::remove_if(obs.begin(), obs.end(),
+                             [&](const ObjectObservation& o) { return o.keyframe_id == keyframe_id; }),
+              obs.end());
+    if (obs.empty()) removed.push_back(id);
+  }
+  for (int64_t id : removed) EraseObject(id, nullptr);
+  return removed;
+}
+
+size_t ObjectMap::size() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return objects_.size();
+}
+
+std::vector<int64_t> ObjectMap::Ids() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<int64_t> ids;
+  for (const auto& [id, object] : objects_) ids.push_back(id);
+  return ids;
+}
+
+std::optional<Object> ObjectMap::Find(int64_t id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = objects_.find(id);
+  if (it == objects_.end()) return std::nullopt;
+  return it->second;
+}
+
+std::vector<Object> ObjectMap::Objects() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<Object> out;
+  for (const auto& [id, object] : objects_) out.push_back(object);
+  return out;
+}
+
+int64_t ObjectMap::ObjectOfPoint(int64_t point_id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = point_owner_.find(point_id);
+  return it == point_owner_.end() ? -1 : it->second;
+}
+
+int64_t ObjectMap::NumKeyframesAdded() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return keyframe_count_;
+}
+
+std::vector<ObjectData> ObjectMap::ToData() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<ObjectData> out;
+  for (const auto& [id, object] : objects_) {
+    ObjectData d;
+    d.id = id;
+    d.category = object.Category();
+    d.center = object.ellipsoid.center;
+    d.axes = object.ellipsoid.axes;
+    d.rotation = object.ellipsoid.rotation.normalized();
+    d.score = object.Score();
+    for (const auto& o : object.observations) {
+      ObjectObservationData od;
+      od.keyframe_id = o.keyframe_id;
+      od.category = o.category;
+      od.score = o.score;
+      od.ellipse = {o.ellipse.center.x(), o.ellipse.center.y(), o.ellipse.a, o.ellipse.b, o.ellipse.angle};
+      od.box = {o.box.x1, o.box.y1, o.box.x2, o.box.y2};
+      d.observations.push_back(od);
+    }
+    d.map_point_ids.assign(object.map_point_ids.begin(), object.map_point_ids.end());
+    out.push_back(std::move(d));
+  }
+  return out;
+}
+
+std::vector<ObjectRecord> ObjectMap::ToRecords() const {
+  std::vector<ObjectRecord> records;
+  for (const ObjectData& d : ToData()) {
+    ObjectRecord r;
+    r.id = int(d.id);
+    r.category = d.category;
+    r.shape = "ellipsoid";
+    r.center = d.center;
+    r.axes = d.axes;
+    r.rotation = d.rotation;
+    r.observations = int(d.observations.size());
+    r.score = d.score;
+    r.map_points = d.map_point_ids;
+    records.push_back(std::move(r));
+  }
+  return records;
+}
+
+void ObjectMap::FromData(const std::vector<ObjectData>& objects, const PinholeCamera& camera,
+                         const std::vector<std::pair<int64_t, Rigid3>>& keyframes) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  objects_.clear();
+  point_owner_.clear();
+  keyframes_.clear();
+  default_camera_ = camera.Undistorted();
+  for (const auto& [id, pose] : keyframes) keyframes_[id] = {pose, *default_camera_};
+  next_id_ = 0;
+  for (const ObjectData& d : objects) {
+    Object o;
+    o.id = d.id;
+    o.ellipsoid.center = d.center;
+    o.ellipsoid.axes = d.axes;
+    o.ellipsoid.rotation = d.rotation.normalized();
+    o.last_seen_keyframe_count = keyframe_count_;
+    for (const auto& od : d.observations) {
+      ObjectObservation obs;
+      obs.keyframe_id = od.keyframe_id;
+      obs.category = od.category;
+      obs.score = od.score;
+      obs.ellipse = Ellipse::FromAxes({od.ellipse[0], od.ellipse[1]}, od.ellipse[2], od.ellipse[3], od.ellipse[4]);
+      obs.box = {od.box[0], od.box[1], od.box[2], od.box[3]};
+      o.observations.push_back(obs);
+    }
+    for (int64_t p : d.map_point_ids) {
+      o.map_point_ids.insert(p);
+      point_owner_[p] = d.id;
+    }
+    next_id_ = std::max(next_id_, d.id + 1);
+    objects_[d.id] = std::move(o);
+  }
+}
+
+}  // namespace voom
