@@ -63,7 +63,8 @@ DetectionFile DetectionFile::Read(const std::string& path) {
   json root;
   try {
     root = json::parse(in);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
+    // parse_error for syntax (NaN, truncation), out_of_range for numbers such as 1e400.
     throw InputError(path + ": not valid JSON (" + std::string(e.what()) + ")");
   }
   if (!root.is_array()) throw InputError(path + ": expected a JSON list of {file_name, detections} entries");

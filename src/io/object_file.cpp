@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 
 #include <nlohmann/json.hpp>
 
@@ -31,7 +32,8 @@ std::vector<ObjectRecord> ReadObjectFile(const std::string& path) {
   json root;
   try {
     root = json::parse(in);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
+    // parse_error for syntax (NaN, truncation), out_of_range for numbers such as 1e400.
     throw InputError(path + ": not valid JSON (" + std::string(e.what()) + ")");
   }
   if (!root.is_object() || !root.contains("objects") || !root["objects"].is_array())
@@ -45,11 +47,22 @@ std::vector<ObjectRecord> ReadObjectFile(const std::string& path) {
     for (const char* key : {"id", "category", "center", "axes", "rotation"})
       if (!o.contains(key)) throw InputError(where + " has no '" + key + "'");
     ObjectRecord r;
-    if (!o["id"].is_number_integer()) throw InputError(where + " id must be an integer");
-    if (!o["category"].is_number_integer()) throw InputError(where + " category must be an integer");
-    r.id = o["id"].get<int>();
-    r.category = o["category"].get<int>();
+    auto integer = [&](const char* key, int64_t lo, int64_t hi) {
+      const json& v = o[key];
+      if (!v.is_number_integer()) throw InputError(where + " " + key + " must be an integer");
+      // Unsigned JSON integers above INT64_MAX are out of range too.
+      if (v.is_number_unsigned() && v.get<uint64_t>() > uint64_t(hi))
+        throw InputError(where + " " + key + " is out of range");
+      const int64_t x = v.get<int64_t>();
+      if (x < lo || x > hi)
+        throw InputError(where + " " + key + " " + std::to_string(x) + " is out of range [" + std::to_string(lo) +
+                         ", " + std::to_string(hi) + "]");
+      return x;
+    };
+    r.id = int(integer("id", std::numeric_limits<int>::min(), std::numeric_limits<int>::max()));
+    r.category = int(integer("category", 0, kNumCocoCategories - 1));
     if (o.contains("shape")) {
+      if (!o["shape"].is_string()) throw InputError(where + " shape must be \"ellipsoid\" or \"box\"");
       r.shape = o["shape"].get<std::string>();
       if (r.shape != "ellipsoid" && r.shape != "box") throw InputError(where + " shape must be ellipsoid or box");
     }
@@ -62,9 +75,21 @@ std::vector<ObjectRecord> ReadObjectFile(const std::string& path) {
     r.rotation = Eigen::Quaterniond(q[3], q[0], q[1], q[2]);
     if (r.rotation.norm() < 1e-6) throw InputError(where + " rotation is a zero quaternion");
     r.rotation.normalize();
-    if (o.contains("observations")) r.observations = o["observations"].get<int>();
-    if (o.contains("score")) r.score = o["score"].get<double>();
-    if (o.contains("map_points")) r.map_points = o["map_points"].get<std::vector<int64_t>>();
+    if (o.contains("observations")) r.observations = int(integer("observations", 0, std::numeric_limits<int>::max()));
+    if (o.contains("score")) {
+      const json& v = o["score"];
+      if (!v.is_number() || !std::isfinite(v.get<double>())) throw InputError(where + " score must be a finite number");
+      r.score = v.get<double>();
+    }
+    if (o.contains("map_points")) {
+      const json& v = o["map_points"];
+      if (!v.is_array()) throw InputError(where + " map_points must be a list of integer ids");
+      for (size_t k = 0; k < v.size(); ++k) {
+        if (!v[k].is_number_integer() || (v[k].is_number_unsigned() && v[k].get<uint64_t>() > uint64_t(INT64_MAX)))
+          throw InputError(where + " map_points[" + std::to_string(k) + "] must be an integer id");
+        r.map_points.push_back(v[k].get<int64_t>());
+      }
+    }
     objects.push_back(r);
   }
   return objects;

@@ -19,26 +19,38 @@ namespace fs = std::filesystem;
 std::vector<std::pair<size_t, size_t>> AssociateTimestamps(const std::vector<double>& first,
                                                            const std::vector<double>& second,
                                                            double max_dt) {
+  // TUM associate.py: potential_matches = sorted((|a - b|, a, b) for all pairs with
+  // |a - b| < max_dt), taken greedily, each timestamp once; the result sorted by (a, b).
+  // Ties sort by the timestamps' values (Python tuple order), not by list position, so
+  // unsorted lists associate exactly as the script does.
   struct Candidate {
     double diff;
     size_t a, b;
   };
   std::vector<Candidate> candidates;
-  // Both lists are sorted in practice; a window search keeps this O(n log n).
+  if (!(max_dt > 0)) return {};
+  // A window search over the sorted second list keeps this O(n log n); the window is
+  // padded so rounding in t - max_dt never drops a pair that the |a - b| test keeps.
   std::vector<size_t> order(second.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return second[x] < second[y]; });
+  std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return second[x] < second[y]; });
   std::vector<double> sorted;
+  sorted.reserve(order.size());
   for (size_t i : order) sorted.push_back(second[i]);
   for (size_t a = 0; a < first.size(); ++a) {
-    auto lo = std::lower_bound(sorted.begin(), sorted.end(), first[a] - max_dt);
-    for (auto it = lo; it != sorted.end() && *it <= first[a] + max_dt; ++it) {
+    const double pad = 2.0 * max_dt;
+    auto lo = std::lower_bound(sorted.begin(), sorted.end(), first[a] - pad);
+    for (auto it = lo; it != sorted.end() && *it <= first[a] + pad; ++it) {
       const double diff = std::abs(first[a] - *it);
       if (diff < max_dt) candidates.push_back({diff, a, order[size_t(it - sorted.begin())]});
     }
   }
-  std::stable_sort(candidates.begin(), candidates.end(),
-                   [](const Candidate& x, const Candidate& y) { return x.diff < y.diff; });
+  std::sort(candidates.begin(), candidates.end(), [&](const Candidate& x, const Candidate& y) {
+    if (x.diff != y.diff) return x.diff < y.diff;
+    if (first[x.a] != first[y.a]) return first[x.a] < first[y.a];
+    if (second[x.b] != second[y.b]) return second[x.b] < second[y.b];
+    return x.a != y.a ? x.a < y.a : x.b < y.b;  // equal timestamps: keep list order
+  });
   std::vector<bool> used_a(first.size(), false), used_b(second.size(), false);
   std::vector<std::pair<size_t, size_t>> matches;
   for (const auto& c : candidates) {
@@ -46,7 +58,11 @@ std::vector<std::pair<size_t, size_t>> AssociateTimestamps(const std::vector<dou
     used_a[c.a] = used_b[c.b] = true;
     matches.emplace_back(c.a, c.b);
   }
-  std::sort(matches.begin(), matches.end());
+  std::sort(matches.begin(), matches.end(), [&](const std::pair<size_t, size_t>& x, const std::pair<size_t, size_t>& y) {
+    if (first[x.first] != first[y.first]) return first[x.first] < first[y.first];
+    if (second[x.second] != second[y.second]) return second[x.second] < second[y.second];
+    return x < y;
+  });
   return matches;
 }
 
