@@ -4,11 +4,24 @@
 
 namespace voom {
 
+namespace {
+// Normalises only when the quaternion is not already unit to double precision, so that
+// normalisation is idempotent: a Rigid3 rebuilt from another's rotation() (a map file,
+// a copy through a plain struct) gets the identical bits. Re-normalising a unit
+// quaternion changes its last bits about a third of the time, so a saved map would
+// otherwise drift by an ulp on every save/load cycle.
+Eigen::Quaterniond UnitQuaternion(Eigen::Quaterniond q) {
+  constexpr double kTolerance = 1e-15;  // on |q|^2 - 1, a few ulps
+  for (int i = 0; i < 4 && !(std::abs(q.squaredNorm() - 1.0) <= kTolerance); ++i) q.normalize();
+  return q;
+}
+}  // namespace
+
 Rigid3::Rigid3(const Eigen::Quaterniond& rotation, const Eigen::Vector3d& translation)
-    : rotation_(rotation.normalized()), translation_(translation) {}
+    : rotation_(UnitQuaternion(rotation)), translation_(translation) {}
 
 Rigid3::Rigid3(const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation)
-    : rotation_(Eigen::Quaterniond(rotation).normalized()), translation_(translation) {}
+    : rotation_(UnitQuaternion(Eigen::Quaterniond(rotation))), translation_(translation) {}
 
 Rigid3 Rigid3::FromMatrix(const Eigen::Matrix4d& matrix) {
   // Project the rotation block onto SO(3) (nearest rotation in Frobenius norm).

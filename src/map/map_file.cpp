@@ -1,4 +1,5 @@
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -126,13 +127,17 @@ void SaveMapFile(const std::string& path, const MapData& map) {
 }
 
 MapData LoadMapFile(const std::string& path) {
+  if (std::filesystem::is_directory(path)) throw InputError(path + ": is a directory, not a map file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open map file");
   char magic[8];
   uint32_t version = 0;
   uint64_t size = 0, checksum = 0;
   in.read(magic, sizeof(magic));
-  if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) throw InputError(path + ": not a voom map file");
+  const auto got = size_t(in.gcount());
+  if (std::memcmp(magic, kMagic, got) != 0) throw InputError(path + ": not a voom map file (wrong magic)");
+  // A file that stops inside the magic is a truncated map (e.g. a copy cut short).
+  if (got < sizeof(kMagic)) throw InputError(path + ": map file is empty or truncated (" + std::to_string(got) + " bytes)");
   in.read(reinterpret_cast<char*>(&version), sizeof(version));
   in.read(reinterpret_cast<char*>(&size), sizeof(size));
   in.read(reinterpret_cast<char*>(&checksum), sizeof(checksum));

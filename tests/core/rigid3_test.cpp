@@ -104,6 +104,29 @@ TEST(Rigid3, ConstructorsNormaliseTheRotation) {
   }
 }
 
+TEST(Rigid3, NormalisationIsIdempotent) {
+  // Rebuilding a Rigid3 from another's rotation must give identical bits (map files,
+  // plain-data copies), for quaternions straight from users and from composition.
+  std::mt19937 rng(37);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (int trial = 0; trial < 20000; ++trial) {
+    const Eigen::Quaterniond raw(n(rng), n(rng), n(rng), n(rng));
+    const Rigid3 a(raw, Eigen::Vector3d(n(rng), 0, 0));
+    EXPECT_NEAR(a.rotation().norm(), 1.0, 1e-15);
+    const Rigid3 b(a.rotation(), a.translation());
+    ASSERT_EQ(a.rotation().coeffs(), b.rotation().coeffs()) << "trial " << trial;
+    const Rigid3 c = a * b;
+    ASSERT_EQ(Rigid3(c.rotation(), c.translation()).rotation().coeffs(), c.rotation().coeffs());
+    // Still the same rotation as the raw input.
+    ASSERT_LT(a.rotation().angularDistance(raw.normalized()), 1e-14);
+  }
+  // Far-from-unit inputs are still normalised.
+  const Rigid3 big(Eigen::Quaterniond(1e6, 0, 0, 0), Eigen::Vector3d::Zero());
+  EXPECT_NEAR(big.rotation().w(), 1.0, 1e-15);
+  const Rigid3 small(Eigen::Quaterniond(0, 1e-6, 0, 1e-6), Eigen::Vector3d::Zero());
+  EXPECT_NEAR(small.rotation().norm(), 1.0, 1e-15);
+}
+
 TEST(Rigid3, FromMatrixReorthonormalises) {
   std::mt19937 rng(5);
   std::normal_distribution<double> noise(0.0, 1e-3);

@@ -1,0 +1,430 @@
+// map.voom: every field survives a save/load exactly; damaged files (truncated, a
+// flipped byte, wrong magic, another version, trailing bytes) are InputErrors that say
+// what is wrong, never a crash or a silently wrong map.
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "support/test_support.h"
+#include "voom/core/error.h"
+#include "voom/map/map_data.h"
+
+namespace voom {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr size_t kHeaderBytes = 8 + 4 + 8 + 8;  // magic, version, payload size, checksum
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void WriteBytes(const std::string& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(bytes.data(), std::streamsize(bytes.size()));
+}
+
+bool Contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+std::string LoadErrorOf(const std::string& path) {
+  try {
+    LoadMapFile(path);
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "expected InputError, got: " << e.what();
+    return {};
+  }
+  ADD_FAILURE() << "expected InputError, the map loaded";
+  return {};
+}
+
+Descriptor RandomDescriptor(std::mt19937& rng) {
+  Descriptor d;
+  for (auto& b : d) b = uint8_t(rng());
+  return d;
+}
+
+Eigen::Quaterniond RandomQuaternion(std::mt19937& rng) {
+  std::normal_distribution<double> n(0, 1);
+  return Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized();
+}
+
+// A small but complete map: every container non-empty, awkward values included
+// (negative ids, -1 sentinels, extreme floats, empty and non-ASCII strings).
+MapData MakeMap(uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-5, 5);
+  std::uniform_real_distribution<float> uf(0, 640);
+  MapData map;
+  map.camera.fx = 517.306408;
+  map.camera.fy = 516.469215;
+  map.camera.cx = 318.643040;
+  map.camera.cy = 255.313989;
+  map.camera.k1 = 0.262383;
+  map.camera.k2 = -0.953104;
+  map.camera.p1 = -0.005358;
+  map.camera.p2 = 0.002628;
+  map.camera.k3 = 1.163314;
+  map.camera.width = 640;
+  map.camera.height = 480;
+  map.depth_map_factor = 5208;
+  map.bf = 40.123;
+  map.sequence_dir = "/data/tum/rgbd_dataset_freiburg1_rpy dir with spaces/ü";
+  for (int k = 0; k < 5; ++k) {
+    KeyframeData kf;
+    kf.id = 10 * k + 3;
+    kf.timestamp = 1305031229.528748 + 0.1 * k;
+    kf.world_from_cam = Rigid3(RandomQuaternion(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)));
+    kf.rgb_path = "rgb/" + std::to_string(kf.timestamp) + ".png";
+    kf.depth_path = k == 2 ? "" : "depth/" + std::to_string(kf.timestamp) + ".png";
+    const int n = k == 4 ? 0 : 20 + k;  // one keyframe without keypoints
+    for (int i = 0; i < n; ++i) {
+      KeypointData p;
+      p.u = uf(rng);
+      p.v = uf(rng) * 0.75f;
+      p.octave = i % 8;
+      p.angle = uf(rng) * 0.5625f;
+      p.depth = i % 3 ? uf(rng) / 100 : -1.0f;
+      p.u_right = p.depth > 0 ? p.u - 40.123f / p.depth : -1.0f;
+      kf.keypoints.push_back(p);
+      kf.descriptors.push_back(RandomDescriptor(rng));
+      kf.keypoint_point_ids.push_back(i % 4 ? int64_t(1000 + i) : -1);
+    }
+    kf.parent_id = k == 0 ? -1 : 10 * (k - 1) + 3;
+    map.keyframes.push_back(kf);
+  }
+  map.keyframes[1].keypoints[0].u = std::numeric_limits<float>::denorm_min();
+  map.keyframes[1].keypoints[1].angle = -0.0f;
+  for (int i = 0; i < 30; ++i) {
+    MapPointData p;
+    p.id = 1000 + i;
+    p.position = {u(rng), u(rng), u(rng)};
+    p.color = {uint8_t(rng()), uint8_t(rng()), uint8_t(rng())};
+    p.descriptor = RandomDescriptor(rng);
+    p.normal = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    p.min_distance = float(0.1 + i);
+    p.max_distance = float(2.5 * (i + 1));
+    for (int o = 0; o < 1 + i % 4; ++o) p.observations.push_back({int64_t(10 * o + 3), int32_t(i)});
+    p.object_id = i % 3 ? -1 : int64_t(7 + i % 2);
+    map.points.push_back(p);
+  }
+  map.points[0].position = {1e-300, -1e300, std::numeric_limits<double>::epsilon()};
+  map.points[1].observations.clear();
+  map.covisibility = {{3, 13, 40}, {13, 23, 17}, {3, 23, 15}, {23, 33, 0}};
+  map.object_covisibility = {{3, 33, 2}, {-5, 43, 1}};
+  for (int o = 0; o < 3; ++o) {
+    ObjectData obj;
+    obj.id = 7 + o;
+    obj.category = o == 0 ? 62 : 41 + o;
+    obj.center = {u(rng), u(rng), u(rng)};
+    obj.axes = {0.1 + o, 0.2, 0.3 * (o + 1)};
+    obj.rotation = RandomQuaternion(rng);
+    obj.score = 0.25 * (o + 1);
+    for (int k = 0; k < 2 + o; ++k) {
+      ObjectObservationData ob;
+      ob.keyframe_id = 10 * k + 3;
+      ob.category = k % 2 ? 63 : 62;
+      ob.score = 0.1 * (k + 1);
+      ob.ellipse = {u(rng) + 320, u(rng) + 240, 30.5, 12.25, u(rng) / 5};
+      ob.box = {100, 120.5, 160, 150.75};
+      obj.observations.push_back(ob);
+    }
+    for (int p = 0; p < 4 * o; ++p) obj.map_point_ids.push_back(1000 + 3 * p);
+    map.objects.push_back(obj);
+  }
+  return map;
+}
+
+// Bitwise comparison of doubles/floats: exact, and -0.0 differs from 0.0.
+template <class T>
+bool Same(T a, T b) {
+  return std::memcmp(&a, &b, sizeof(T)) == 0;
+}
+
+void ExpectSameMap(const MapData& a, const MapData& b) {
+  const PinholeCamera &ca = a.camera, &cb = b.camera;
+  for (auto [x, y] : {std::pair{ca.fx, cb.fx}, {ca.fy, cb.fy}, {ca.cx, cb.cx}, {ca.cy, cb.cy}, {ca.k1, cb.k1},
+                      {ca.k2, cb.k2}, {ca.p1, cb.p1}, {ca.p2, cb.p2}, {ca.k3, cb.k3}})
+    EXPECT_TRUE(Same(x, y)) << x << " vs " << y;
+  EXPECT_EQ(ca.width, cb.width);
+  EXPECT_EQ(ca.height, cb.height);
+  EXPECT_TRUE(Same(a.depth_map_factor, b.depth_map_factor));
+  EXPECT_TRUE(Same(a.bf, b.bf));
+  EXPECT_EQ(a.sequence_dir, b.sequence_dir);
+
+  ASSERT_EQ(a.keyframes.size(), b.keyframes.size());
+  for (size_t k = 0; k < a.keyframes.size(); ++k) {
+    const KeyframeData &x = a.keyframes[k], &y = b.keyframes[k];
+    EXPECT_EQ(x.id, y.id);
+    EXPECT_TRUE(Same(x.timestamp, y.timestamp));
+    EXPECT_EQ(x.world_from_cam.rotation().coeffs(), y.world_from_cam.rotation().coeffs()) << "keyframe " << k;
+    EXPECT_EQ(x.world_from_cam.translation(), y.world_from_cam.translation());
+    EXPECT_EQ(x.rgb_path, y.rgb_path);
+    EXPECT_EQ(x.depth_path, y.depth_path);
+    EXPECT_EQ(x.parent_id, y.parent_id);
+    EXPECT_EQ(x.keypoint_point_ids, y.keypoint_point_ids);
+    EXPECT_EQ(x.descriptors, y.descriptors);
+    ASSERT_EQ(x.keypoints.size(), y.keypoints.size());
+    for (size_t i = 0; i < x.keypoints.size(); ++i) {
+      const KeypointData &p = x.keypoints[i], &q = y.keypoints[i];
+      EXPECT_TRUE(Same(p.u, q.u) && Same(p.v, q.v) && Same(p.angle, q.angle) && Same(p.depth, q.depth) &&
+                  Same(p.u_right, q.u_right))
+          << "keyframe " << k << " keypoint " << i;
+      EXPECT_EQ(p.octave, q.octave);
+    }
+  }
+  ASSERT_EQ(a.points.size(), b.points.size());
+  for (size_t i = 0; i < a.points.size(); ++i) {
+    const MapPointData &p = a.points[i], &q = b.points[i];
+    EXPECT_EQ(p.id, q.id);
+    EXPECT_EQ(p.position, q.position) << "point " << i;
+    EXPECT_EQ(p.color, q.color);
+    EXPECT_EQ(p.descriptor, q.descriptor);
+    EXPECT_EQ(p.normal, q.normal);
+    EXPECT_TRUE(Same(p.min_distance, q.min_distance));
+    EXPECT_TRUE(Same(p.max_distance, q.max_distance));
+    ASSERT_EQ(p.observations.size(), q.observations.size());
+    for (size_t o = 0; o < p.observations.size(); ++o) {
+      EXPECT_EQ(p.observations[o].keyframe_id, q.observations[o].keyframe_id);
+      EXPECT_EQ(p.observations[o].keypoint_index, q.observations[o].keypoint_index);
+    }
+    EXPECT_EQ(p.object_id, q.object_id);
+  }
+  for (const auto* graphs : {&a.covisibility, &a.object_covisibility}) {
+    const auto& other = graphs == &a.covisibility ? b.covisibility : b.object_covisibility;
+    ASSERT_EQ(graphs->size(), other.size());
+    for (size_t e = 0; e < other.size(); ++e) {
+      EXPECT_EQ((*graphs)[e].keyframe_a, other[e].keyframe_a);
+      EXPECT_EQ((*graphs)[e].keyframe_b, other[e].keyframe_b);
+      EXPECT_EQ((*graphs)[e].weight, other[e].weight);
+    }
+  }
+  ASSERT_EQ(a.objects.size(), b.objects.size());
+  for (size_t o = 0; o < a.objects.size(); ++o) {
+    const ObjectData &x = a.objects[o], &y = b.objects[o];
+    EXPECT_EQ(x.id, y.id);
+    EXPECT_EQ(x.category, y.category);
+    EXPECT_EQ(x.center, y.center);
+    EXPECT_EQ(x.axes, y.axes);
+    EXPECT_EQ(x.rotation.coeffs(), y.rotation.coeffs());
+    EXPECT_TRUE(Same(x.score, y.score));
+    EXPECT_EQ(x.map_point_ids, y.map_point_ids);
+    ASSERT_EQ(x.observations.size(), y.observations.size());
+    for (size_t k = 0; k < x.observations.size(); ++k) {
+      EXPECT_EQ(x.observations[k].keyframe_id, y.observations[k].keyframe_id);
+      EXPECT_EQ(x.observations[k].category, y.observations[k].category);
+      EXPECT_TRUE(Same(x.observations[k].score, y.observations[k].score));
+      EXPECT_EQ(x.observations[k].ellipse, y.observations[k].ellipse);
+      EXPECT_EQ(x.observations[k].box, y.observations[k].box);
+    }
+  }
+}
+
+TEST(MapFile, RoundTripKeepsEveryFieldExactly) {
+  const std::string dir = test::TempDir("map");
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    const MapData map = MakeMap(seed);
+    const std::string path = dir + "/map.voom";
+    SaveMapFile(path, map);
+    const MapData back = LoadMapFile(path);
+    ExpectSameMap(map, back);
+    // Saving what was loaded gives the same bytes (nothing drifts across cycles).
+    const std::string again = dir + "/again.voom";
+    SaveMapFile(again, back);
+    EXPECT_EQ(ReadBytes(again), ReadBytes(path));
+  }
+  // Only the two maps are left: no temporaries.
+  size_t files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
+  EXPECT_EQ(files, 2u);
+}
+
+TEST(MapFile, ManyPosesRoundTripBitExactly) {
+  // Poses as the optimisers produce them (compositions of unnormalised inputs): the
+  // loaded Rigid3 must hold the same quaternion bits, not a re-normalised neighbour.
+  std::mt19937 rng(77);
+  std::normal_distribution<double> n(0, 1);
+  MapData map;
+  for (int k = 0; k < 2000; ++k) {
+    KeyframeData kf;
+    kf.id = k;
+    const Rigid3 a(Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)), Eigen::Vector3d(n(rng), n(rng), n(rng)));
+    const Rigid3 b(Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)), Eigen::Vector3d(n(rng), n(rng), n(rng)));
+    kf.world_from_cam = a * b.Inverse();
+    map.keyframes.push_back(kf);
+  }
+  const std::string path = test::TempDir("map") + "/poses.voom";
+  SaveMapFile(path, map);
+  const MapData back = LoadMapFile(path);
+  ASSERT_EQ(back.keyframes.size(), map.keyframes.size());
+  for (size_t k = 0; k < map.keyframes.size(); ++k) {
+    ASSERT_EQ(back.keyframes[k].world_from_cam.rotation().coeffs(), map.keyframes[k].world_from_cam.rotation().coeffs())
+        << "keyframe " << k;
+    ASSERT_EQ(back.keyframes[k].world_from_cam.translation(), map.keyframes[k].world_from_cam.translation());
+  }
+}
+
+TEST(MapFile, EmptyMapRoundTrips) {
+  const std::string path = test::TempDir("map") + "/empty.voom";
+  MapData empty;
+  SaveMapFile(path, empty);
+  const MapData back = LoadMapFile(path);
+  EXPECT_TRUE(back.keyframes.empty());
+  EXPECT_TRUE(back.points.empty());
+  EXPECT_TRUE(back.objects.empty());
+  EXPECT_EQ(back.depth_map_factor, 5000.0);
+  EXPECT_EQ(back.sequence_dir, "");
+}
+
+TEST(MapFile, HeaderLayout) {
+  const std::string path = test::TempDir("map") + "/map.voom";
+  SaveMapFile(path, MakeMap(4));
+  const std::string bytes = ReadBytes(path);
+  ASSERT_GT(bytes.size(), kHeaderBytes);
+  EXPECT_EQ(bytes.substr(0, 8), "VOOMMAP1");
+  uint32_t version;
+  uint64_t size;
+  std::memcpy(&version, bytes.data() + 8, 4);
+  std::memcpy(&size, bytes.data() + 12, 8);
+  EXPECT_EQ(version, kMapFileVersion);
+  EXPECT_EQ(size, bytes.size() - kHeaderBytes);
+}
+
+TEST(MapFile, FindKeyframe) {
+  const MapData map = MakeMap(5);
+  ASSERT_NE(map.FindKeyframe(23), nullptr);
+  EXPECT_EQ(map.FindKeyframe(23)->id, 23);
+  EXPECT_EQ(map.FindKeyframe(23), &map.keyframes[2]);
+  EXPECT_EQ(map.FindKeyframe(24), nullptr);
+  EXPECT_EQ(map.FindKeyframe(-1), nullptr);
+}
+
+class DamagedMapFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = test::TempDir("damaged");
+    good_ = dir_ + "/good.voom";
+    SaveMapFile(good_, MakeMap(6));
+    bytes_ = ReadBytes(good_);
+    bad_ = dir_ + "/bad.voom";
+  }
+  std::string dir_, good_, bad_, bytes_;
+};
+
+TEST_F(DamagedMapFile, TruncatedFilesAreRejected) {
+  // Cut inside the payload, at the header boundary, inside the header, inside the magic.
+  for (size_t keep : {bytes_.size() - 1, bytes_.size() / 2, kHeaderBytes + 1, kHeaderBytes, kHeaderBytes - 1,
+                      size_t(12), size_t(9), size_t(8), size_t(5), size_t(0)}) {
+    WriteBytes(bad_, bytes_.substr(0, keep));
+    const std::string msg = LoadErrorOf(bad_);
+    EXPECT_TRUE(Contains(msg, bad_)) << keep << ": " << msg;
+    EXPECT_TRUE(Contains(msg, "truncated")) << "kept " << keep << " bytes: " << msg;
+  }
+}
+
+TEST_F(DamagedMapFile, FlippedPayloadBytesFailTheChecksum) {
+  std::mt19937 rng(8);
+  for (int trial = 0; trial < 50; ++trial) {
+    std::string damaged = bytes_;
+    const size_t at = kHeaderBytes + rng() % (bytes_.size() - kHeaderBytes);
+    damaged[at] = char(damaged[at] ^ (1 << (rng() % 8)));
+    WriteBytes(bad_, damaged);
+    const std::string msg = LoadErrorOf(bad_);
+    EXPECT_TRUE(Contains(msg, bad_)) << msg;
+    EXPECT_TRUE(Contains(msg, "checksum")) << "byte " << at << ": " << msg;
+  }
+  // A flipped byte in the stored checksum itself.
+  std::string damaged = bytes_;
+  damaged[kHeaderBytes - 1] = char(damaged[kHeaderBytes - 1] ^ 0x10);
+  WriteBytes(bad_, damaged);
+  EXPECT_TRUE(Contains(LoadErrorOf(bad_), "checksum"));
+}
+
+TEST_F(DamagedMapFile, WrongMagicIsNotAMap) {
+  for (size_t at : {size_t(0), size_t(3), size_t(7)}) {
+    std::string damaged = bytes_;
+    damaged[at] = 'X';
+    WriteBytes(bad_, damaged);
+    const std::string msg = LoadErrorOf(bad_);
+    EXPECT_TRUE(Contains(msg, bad_)) << msg;
+    EXPECT_TRUE(Contains(msg, "not a voom map")) << msg;
+  }
+  // Some other file entirely.
+  WriteBytes(bad_, "ply\nformat ascii 1.0\nelement vertex 0\nend_header\n");
+  EXPECT_TRUE(Contains(LoadErrorOf(bad_), "not a voom map"));
+}
+
+TEST_F(DamagedMapFile, OtherVersionsAreRejectedWithBothNumbers) {
+  for (uint32_t version : {kMapFileVersion + 1, 0u, 1000u}) {
+    std::string damaged = bytes_;
+    std::memcpy(damaged.data() + 8, &version, 4);
+    WriteBytes(bad_, damaged);
+    const std::string msg = LoadErrorOf(bad_);
+    EXPECT_TRUE(Contains(msg, bad_)) << msg;
+    EXPECT_TRUE(Contains(msg, "version " + std::to_string(version))) << msg;
+    EXPECT_TRUE(Contains(msg, "version " + std::to_string(kMapFileVersion))) << msg;
+  }
+}
+
+TEST_F(DamagedMapFile, WrongSizeOrTrailingBytesAreRejected) {
+  WriteBytes(bad_, bytes_ + "extra");
+  std::string msg = LoadErrorOf(bad_);
+  EXPECT_TRUE(Contains(msg, bad_)) << msg;
+  EXPECT_TRUE(Contains(msg, "trailing")) << msg;
+  // A size field that claims an absurd payload must not allocate it.
+  std::string damaged = bytes_;
+  const uint64_t huge = uint64_t(1) << 62;
+  std::memcpy(damaged.data() + 12, &huge, 8);
+  WriteBytes(bad_, damaged);
+  msg = LoadErrorOf(bad_);
+  EXPECT_TRUE(Contains(msg, bad_)) << msg;
+}
+
+TEST_F(DamagedMapFile, ValidHeaderOverGarbagePayloadIsAnInputError) {
+  // A payload too short to hold the map, with a header whose size and checksum match:
+  // the deserialiser's failure must come out as an InputError.
+  const std::string payload = "abc";
+  uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : payload) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  std::string file = "VOOMMAP1";
+  const uint32_t version = kMapFileVersion;
+  const uint64_t size = payload.size();
+  file.append(reinterpret_cast<const char*>(&version), 4);
+  file.append(reinterpret_cast<const char*>(&size), 8);
+  file.append(reinterpret_cast<const char*>(&h), 8);
+  file += payload;
+  WriteBytes(bad_, file);
+  const std::string msg = LoadErrorOf(bad_);
+  EXPECT_TRUE(Contains(msg, bad_)) << msg;
+  EXPECT_TRUE(Contains(msg, "corrupted")) << msg;
+}
+
+TEST_F(DamagedMapFile, MissingFileAndDirectory) {
+  const std::string missing = dir_ + "/missing.voom";
+  EXPECT_TRUE(Contains(LoadErrorOf(missing), missing));
+  EXPECT_TRUE(Contains(LoadErrorOf(dir_), dir_));
+}
+
+TEST_F(DamagedMapFile, FailedSaveLeavesTheOldMap) {
+  EXPECT_THROW(SaveMapFile(dir_ + "/no/such/dir/map.voom", MakeMap(1)), OutputError);
+  // The good file is untouched by a failed save elsewhere and still loads.
+  EXPECT_EQ(ReadBytes(good_), bytes_);
+  EXPECT_NO_THROW(LoadMapFile(good_));
+}
+
+}  // namespace
+}  // namespace voom
