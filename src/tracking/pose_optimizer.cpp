@@ -55,22 +55,27 @@ PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
     return result;
   }
 
-  // One cost function per observation, built once and re-used (not owned) by every round's problem.
+  // Reference path only (options.single_residual_block = false): one cost function per
+  // observation, built once and re-used (not owned) by every round's problem.
   std::vector<std::unique_ptr<ceres::CostFunction>> costs;
-  costs.reserve(observations.size());
-  for (const PoseObservation& observation : observations) {
-    if (IsStereo(observation)) {
-      costs.push_back(std::make_unique<PoseOnlyReprojectionCost<3>>(
-          intrinsics, observation.point_world, observation.pixel, observation.u_right,
-          observation.inv_sigma2));
-    } else {
-      costs.push_back(std::make_unique<PoseOnlyReprojectionCost<2>>(
-          intrinsics, observation.point_world, observation.pixel, -1.0, observation.inv_sigma2));
+  if (!options.single_residual_block) {
+    costs.reserve(observations.size());
+    for (const PoseObservation& observation : observations) {
+      if (IsStereo(observation)) {
+        costs.push_back(std::make_unique<PoseOnlyReprojectionCost<3>>(
+            intrinsics, observation.point_world, observation.pixel, observation.u_right,
+            observation.inv_sigma2));
+      } else {
+        costs.push_back(std::make_unique<PoseOnlyReprojectionCost<2>>(
+            intrinsics, observation.point_world, observation.pixel, -1.0, observation.inv_sigma2));
+      }
     }
   }
   // Huber: rho(s) = s for s <= delta^2, 2 delta sqrt(s) - delta^2 beyond, s = chi2.
-  ceres::HuberLoss huber_mono(std::sqrt(options.chi2_mono));
-  ceres::HuberLoss huber_stereo(std::sqrt(options.chi2_stereo));
+  const double delta_mono = std::sqrt(options.chi2_mono);
+  const double delta_stereo = std::sqrt(options.chi2_stereo);
+  ceres::HuberLoss huber_mono(delta_mono);
+  ceres::HuberLoss huber_stereo(delta_stereo);
   LeftRigidManifold manifold;
 
   std::vector<char> excluded(observations.size(), 0);
@@ -89,12 +94,29 @@ PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
       num_observations < options.min_observations_for_rounds ? 1 : std::max(1, options.num_rounds);
   const ceres::Solver::Options solver_options = PoseSolverOptions(options.iterations_per_round);
 
+  // The previous round's inputs and result: a round that restarts from the same pose with the
+  // same observations and kernel reproduces it exactly, so it is not solved again (ORB-SLAM2's
+  // rounds 1 and 2 often coincide once the outlier set has settled).
+  std::vector<char> previous_active;
+  bool previous_robust = false;
+  double previous_block[7];
+
   for (int round = 0; round < num_rounds; ++round) {
     if (options.restart_each_round) {
       std::copy(initial_block, initial_block + 7, pose_block);
     }
     const bool robust = round < options.robust_rounds;
     const Rigid3 round_start = PoseFromBlock(pose_block);
+    std::vector<char> active(observations.size(), 0);
+    for (int i = 0; i < num_observations; ++i) {
+      // A point behind the camera at the start would make the first evaluation fail.
+      active[i] = !excluded[i] && (round_start * observations[i].point_world).z() >= kMinResidualDepth;
+    }
+    if (options.restart_each_round && round > 0 && robust == previous_robust && active == previous_active) {
+      std::copy(previous_block, previous_block + 7, pose_block);
+      ++result.num_rounds;
+      continue;  // same classification as well: nothing changes
+    }
 
     ceres::Problem::Options problem_options;
     problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -102,22 +124,38 @@ PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
     problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     ceres::Problem problem(problem_options);
     problem.AddParameterBlock(pose_block, 7, &manifold);
+    std::vector<PoseOnlyBatchCost::Item> items;
+    if (options.single_residual_block) {
+      items.reserve(observations.size());
+    }
     int active_rows = 0;
     for (int i = 0; i < num_observations; ++i) {
-      if (excluded[i]) {
+      if (!active[i]) {
         continue;
       }
       const PoseObservation& observation = observations[i];
-      // A point behind the camera at the start would make the first evaluation fail.
-      if ((round_start * observation.point_world).z() < kMinResidualDepth) {
-        continue;
+      const bool stereo = IsStereo(observation);
+      if (options.single_residual_block) {
+        PoseOnlyBatchCost::Item item;
+        item.point_world = observation.point_world;
+        item.observed = Eigen::Vector3d(observation.pixel.x(), observation.pixel.y(), observation.u_right);
+        item.sqrt_info = std::sqrt(observation.inv_sigma2);
+        item.stereo = stereo;
+        item.huber_delta = robust ? (stereo ? delta_stereo : delta_mono) : 0.0;
+        items.push_back(item);
+      } else {
+        ceres::LossFunction* loss = nullptr;
+        if (robust) {
+          loss = stereo ? static_cast<ceres::LossFunction*>(&huber_stereo) : &huber_mono;
+        }
+        problem.AddResidualBlock(costs[i].get(), loss, pose_block);
       }
-      ceres::LossFunction* loss = nullptr;
-      if (robust) {
-        loss = IsStereo(observation) ? static_cast<ceres::LossFunction*>(&huber_stereo) : &huber_mono;
-      }
-      problem.AddResidualBlock(costs[i].get(), loss, pose_block);
-      active_rows += IsStereo(observation) ? 3 : 2;
+      active_rows += stereo ? 3 : 2;  // measurement rows (the kernel rows add no information)
+    }
+    std::unique_ptr<PoseOnlyBatchCost> batch_cost;
+    if (options.single_residual_block && active_rows > 0) {
+      batch_cost = std::make_unique<PoseOnlyBatchCost>(intrinsics, std::move(items));
+      problem.AddResidualBlock(batch_cost.get(), nullptr, pose_block);
     }
 
     // Fewer rows than unknowns: the round cannot determine the pose; keep its start.
@@ -131,6 +169,9 @@ PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
       }
     }
     ++result.num_rounds;
+    previous_active = std::move(active);
+    previous_robust = robust;
+    std::copy(pose_block, pose_block + 7, previous_block);
 
     // Re-classify every observation, the excluded ones included.
     const Rigid3 cam_from_world = PoseFromBlock(pose_block);

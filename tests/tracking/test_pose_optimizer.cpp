@@ -290,6 +290,107 @@ TEST(ReprojectionResiduals, PointBehindCameraFailsEvaluation) {
                                          Eigen::Vector2d(300.0, 200.0), -1.0, 1.0)));
 }
 
+// The batched cost: per item the squared norm is the Huber cost rho(chi2), the model gradient
+// J^T r is the exact gradient of 0.5 sum rho (central differences of the cost), and where no
+// kernel is active the Jacobian is the exact one.
+TEST(ReprojectionResiduals, BatchCostRobustResidualAndGradient) {
+  std::mt19937 rng(6);
+  const ProjectionIntrinsics intrinsics = TestIntrinsics();
+  const Rigid3 cam_from_world = TestCamFromWorld();
+  SyntheticMatches matches = MakeMatches(cam_from_world, 40, 0.5, 0.5, rng);
+  std::vector<PoseOnlyBatchCost::Item> items;
+  for (size_t i = 0; i < matches.observations.size(); ++i) {
+    const PoseObservation& observation = matches.observations[i];
+    PoseOnlyBatchCost::Item item;
+    item.point_world = observation.point_world;
+    item.observed = Eigen::Vector3d(observation.pixel.x(), observation.pixel.y(), observation.u_right);
+    item.sqrt_info = std::sqrt(observation.inv_sigma2);
+    item.stereo = observation.u_right >= 0.0;
+    item.huber_delta = (i % 4 == 3) ? 0.0 : std::sqrt(item.stereo ? 7.815 : 5.991);  // some plain
+    items.push_back(item);
+  }
+  const PoseOnlyBatchCost cost(intrinsics, items);
+  const int rows = cost.num_residuals();
+  const Rigid3 at = Perturb(cam_from_world, 0.01, 0.01, rng);
+  auto residual_at = [&](const Rigid3& pose) {
+    double block[7];
+    PoseToBlock(pose, block);
+    const double* parameters[1] = {block};
+    Eigen::VectorXd residual(rows);
+    EXPECT_TRUE(cost.Evaluate(parameters, residual.data(), nullptr));
+    return residual;
+  };
+  // 0.5 sum rho(chi2) evaluated independently of the cost function.
+  auto robust_cost_at = [&](const Rigid3& pose) {
+    double total = 0.0;
+    for (size_t i = 0; i < items.size(); ++i) {
+      const PoseObservation& observation = matches.observations[i];
+      const double chi2 = ObservationChi2(intrinsics, pose * observation.point_world, observation.pixel,
+                                          observation.u_right, observation.inv_sigma2);
+      const double delta = items[i].huber_delta;
+      total += 0.5 * ((delta > 0 && chi2 > delta * delta) ? 2.0 * delta * std::sqrt(chi2) - delta * delta : chi2);
+    }
+    return total;
+  };
+  const Eigen::VectorXd residual = residual_at(at);
+  int row = 0, clipped = 0;
+  for (size_t i = 0; i < items.size(); ++i) {
+    const PoseObservation& observation = matches.observations[i];
+    const int k = PoseOnlyBatchCost::RowsOf(items[i]);
+    const double chi2 = ObservationChi2(intrinsics, at * observation.point_world, observation.pixel,
+                                        observation.u_right, observation.inv_sigma2);
+    const double delta = items[i].huber_delta;
+    const bool is_clipped = delta > 0 && chi2 > delta * delta;
+    const double expected = is_clipped ? 2.0 * delta * std::sqrt(chi2) - delta * delta : chi2;
+    clipped += is_clipped;
+    EXPECT_NEAR(residual.segment(row, k).squaredNorm(), expected, 1e-9 * std::max(1.0, expected));
+    row += k;
+  }
+  EXPECT_EQ(row, rows);
+  EXPECT_GT(clipped, 5);  // the robust branch is exercised
+  EXPECT_NEAR(0.5 * residual.squaredNorm(), robust_cost_at(at), 1e-9 * robust_cost_at(at));
+
+  double block[7];
+  PoseToBlock(at, block);
+  const double* parameters[1] = {block};
+  Eigen::VectorXd dummy(rows);
+  Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor> lifted(rows, 7);
+  double* jacobians[1] = {lifted.data()};
+  ASSERT_TRUE(cost.Evaluate(parameters, dummy.data(), jacobians));
+  EXPECT_EQ(lifted.col(6).norm(), 0.0);
+  const Eigen::MatrixXd analytic = lifted.leftCols<6>();
+
+  // Gradient of the robust cost in the tangent directions.
+  const double step = 1e-6;
+  Vector6d numeric_gradient;
+  Eigen::MatrixXd numeric_jacobian(rows, 6);
+  for (int k = 0; k < 6; ++k) {
+    Vector6d xi = Vector6d::Zero();
+    xi(k) = step;
+    numeric_gradient(k) = (robust_cost_at(Rigid3::Exp(xi) * at) - robust_cost_at(Rigid3::Exp(-xi) * at)) / (2.0 * step);
+    numeric_jacobian.col(k) = (residual_at(Rigid3::Exp(xi) * at) - residual_at(Rigid3::Exp(-xi) * at)) / (2.0 * step);
+  }
+  const Vector6d model_gradient = analytic.transpose() * residual;
+  EXPECT_LT((model_gradient - numeric_gradient).norm(), 1e-6 * numeric_gradient.norm())
+      << model_gradient.transpose() << "\n" << numeric_gradient.transpose();
+
+  // Rows of items whose kernel is inactive carry the exact Jacobian.
+  row = 0;
+  int exact_rows = 0;
+  for (size_t i = 0; i < items.size(); ++i) {
+    const int k = PoseOnlyBatchCost::RowsOf(items[i]);
+    const double n = residual.segment(row, items[i].stereo ? 3 : 2).norm();
+    if (items[i].huber_delta <= 0.0 || n < items[i].huber_delta - 1e-3) {
+      for (int r = row; r < row + (items[i].stereo ? 3 : 2); ++r) {
+        EXPECT_LT((analytic.row(r) - numeric_jacobian.row(r)).norm(), 1e-6 * std::max(1.0, numeric_jacobian.row(r).norm()));
+        ++exact_rows;
+      }
+    }
+    row += k;
+  }
+  EXPECT_GT(exact_rows, 20);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Pose optimisation
 
@@ -385,7 +486,8 @@ TEST(PoseOptimizer, TooFewObservationsLeavesPoseUntouched) {
   const Rigid3 initial = Perturb(true_cam_from_world, 0.05, 0.05, rng);
   const PoseOptimizationResult result = OptimizePose(initial, TestIntrinsics(), matches.observations);
   EXPECT_FALSE(result.optimized);
-  EXPECT_EQ(TranslationError(result.cam_from_world, initial), 0.0);
+  EXPECT_EQ(result.cam_from_world.translation(), initial.translation());
+  EXPECT_EQ(result.cam_from_world.rotation().coeffs(), initial.rotation().coeffs());
   std::vector<PoseObservation> none;
   EXPECT_FALSE(OptimizePose(initial, TestIntrinsics(), none).optimized);
 }
@@ -416,6 +518,33 @@ TEST(PoseOptimizer, PointsBehindTheCameraAreOutliersNotCrashes) {
   }
   EXPECT_EQ(result.num_inliers, 95);
   EXPECT_LT(TranslationError(result.cam_from_world, true_cam_from_world), 0.01);
+}
+
+// The batched formulation and one Ceres block per observation with ceres::HuberLoss minimise the
+// same cost: same pose, same classification.
+TEST(PoseOptimizer, SingleBlockMatchesPerObservationBlocks) {
+  std::mt19937 rng(14);
+  const Rigid3 true_cam_from_world = TestCamFromWorld();
+  for (int trial = 0; trial < 3; ++trial) {
+    SyntheticMatches matches = MakeMatches(true_cam_from_world, 400, 0.6, 0.2, rng);
+    std::vector<PoseObservation> reference_observations = matches.observations;
+    const Rigid3 initial = Perturb(true_cam_from_world, 0.05, 3.0 * M_PI / 180.0, rng);
+    PoseOptimizerOptions reference_options;
+    reference_options.single_residual_block = false;
+    // Tight tolerances so both runs converge fully and their optima can be compared.
+    const PoseOptimizationResult fast = OptimizePose(initial, TestIntrinsics(), matches.observations);
+    const PoseOptimizationResult reference =
+        OptimizePose(initial, TestIntrinsics(), reference_observations, reference_options);
+    EXPECT_LT(TranslationError(fast.cam_from_world, reference.cam_from_world), 1e-5);
+    EXPECT_LT(RotationErrorDeg(fast.cam_from_world, reference.cam_from_world), 1e-4);
+    EXPECT_EQ(fast.num_inliers, reference.num_inliers);
+    for (size_t i = 0; i < matches.observations.size(); ++i) {
+      EXPECT_EQ(matches.observations[i].outlier, reference_observations[i].outlier);
+    }
+    EXPECT_NEAR(fast.final_cost, reference.final_cost, 1e-4 * reference.final_cost);
+    std::printf("[pose] single block %.3f ms cpu (%d iterations) vs per-observation blocks %.3f ms cpu (%d)\n",
+                fast.cpu_ms, fast.num_iterations, reference.cpu_ms, reference.num_iterations);
+  }
 }
 
 TEST(PoseOptimizer, Timing) {

@@ -56,6 +56,10 @@ struct PoseOptimizerOptions {
   int min_observations_for_rounds = 10;
   int min_observations = 3;    // fewer: nothing is optimised (result.optimized = false)
   bool use_input_outliers = false;  // start the first round without the observations flagged outlier
+  // true: all observations of a round in one Ceres residual block with the Huber kernel applied
+  // inside (several times faster); false: one block per observation with ceres::HuberLoss (the
+  // reference formulation; both reach the same optimum).
+  bool single_residual_block = true;
 
   // Thresholds from the tracking config; the rest keep the ORB-SLAM2 values above.
   static PoseOptimizerOptions FromTracking(const TrackingOptions& tracking) {

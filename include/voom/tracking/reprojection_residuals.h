@@ -22,8 +22,11 @@
 //   predicted = [u, v, u_right]   u_right = u - bf / Z                         (stereo, 3 rows)
 // and w = 1 / sigma^2 of the keypoint's pyramid level, so |r|^2 is the chi2 that the outlier test
 // compares against 5.991 (2 DoF) or 7.815 (3 DoF).
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -262,6 +265,108 @@ class ReprojectionCost final : public ceres::SizedCostFunction<kRows, 7, 3> {
   ProjectionIntrinsics intrinsics_;
   Eigen::Matrix<double, kRows, 1> observed_;
   double sqrt_info_;
+};
+
+// All observations of one pose-only round in a single residual block: per-observation residual
+// blocks cost Ceres ~100 ns of bookkeeping each per evaluation, which dominated the pose
+// optimiser.
+//
+// The Huber kernel is applied inside, the way ceres::Corrector treats a Huber-wrapped block (IRLS:
+// Huber has rho'' <= 0, so Ceres scales residual and Jacobian by sqrt(rho') and drops the Triggs
+// term), but with the cost still equal to 0.5 sum rho(chi2). For an observation with
+// r = sqrt(w)(z - pi(x_c)), s = |r|^2, n = |r| > delta (rho(s) = 2 delta n - delta^2, rho' = delta / n):
+//   rows      sqrt(rho') r                  model Jacobian  sqrt(rho') J
+//   extra row sqrt(rho(s) - rho' s)         model Jacobian  0          (= sqrt(delta (n - delta)))
+// so the block's squared norm is rho(s), the model gradient J~^T r~ = rho' J^T r is the exact
+// gradient of rho(s) / 2, and the Gauss-Newton matrix is rho' J^T J, as with ceres::HuberLoss.
+// The extra row is 0 for unclipped observations and for items without a kernel. The Jacobian is
+// therefore a model Jacobian (exact only where the kernel is inactive); tests check the gradient.
+class PoseOnlyBatchCost final : public ceres::CostFunction {
+ public:
+  struct Item {
+    Eigen::Vector3d point_world = Eigen::Vector3d::Zero();
+    Eigen::Vector3d observed = Eigen::Vector3d::Zero();  // [u, v, u_right]; u_right unused for mono
+    double sqrt_info = 1.0;
+    bool stereo = false;
+    double huber_delta = 0.0;  // <= 0: plain least squares (no extra row)
+  };
+
+  PoseOnlyBatchCost(const ProjectionIntrinsics& intrinsics, std::vector<Item> items)
+      : intrinsics_(intrinsics), items_(std::move(items)) {
+    int rows = 0;
+    for (const Item& item : items_) {
+      rows += RowsOf(item);
+    }
+    set_num_residuals(rows);
+    mutable_parameter_block_sizes()->push_back(7);
+  }
+
+  static int RowsOf(const Item& item) { return (item.stereo ? 3 : 2) + (item.huber_delta > 0.0 ? 1 : 0); }
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* pose = parameters[0];
+    const Eigen::Matrix3d rotation = Eigen::Map<const Eigen::Quaterniond>(pose).toRotationMatrix();
+    const Eigen::Map<const Eigen::Vector3d> translation(pose + 4);
+    double* jacobian = (jacobians != nullptr) ? jacobians[0] : nullptr;
+    int row = 0;
+    for (const Item& item : items_) {
+      const Eigen::Vector3d point_cam = rotation * item.point_world + translation;
+      double* jacobian_rows = jacobian ? jacobian + 7 * row : nullptr;
+      const bool ok = item.stereo ? EvaluateItem<3>(item, point_cam, residuals + row, jacobian_rows)
+                                  : EvaluateItem<2>(item, point_cam, residuals + row, jacobian_rows);
+      if (!ok) {
+        return false;
+      }
+      row += RowsOf(item);
+    }
+    return true;
+  }
+
+  const std::vector<Item>& items() const { return items_; }
+
+ private:
+  template <int kRows>
+  bool EvaluateItem(const Item& item, const Eigen::Vector3d& point_cam, double* residual_out,
+                    double* jacobian_out) const {
+    Eigen::Matrix<double, kRows, 1> predicted;
+    Eigen::Matrix<double, kRows, 3> d_pred;
+    if (!ProjectStereo<kRows>(intrinsics_, point_cam, &predicted, jacobian_out ? &d_pred : nullptr)) {
+      return false;
+    }
+    const Eigen::Matrix<double, kRows, 1> r =
+        item.sqrt_info * (item.observed.template head<kRows>() - predicted);
+    const double delta = item.huber_delta;
+    const bool robust = delta > 0.0;
+    double scale = 1.0;  // sqrt(rho')
+    double extra = 0.0;  // sqrt(rho(s) - rho' s)
+    if (robust) {
+      const double n = r.norm();
+      if (n > delta) {
+        scale = std::sqrt(delta / n);
+        extra = std::sqrt(delta * (n - delta));
+      }
+    }
+    Eigen::Map<Eigen::Matrix<double, kRows, 1>> residual(residual_out);
+    residual = scale * r;
+    if (robust) {
+      residual_out[kRows] = extra;
+    }
+    if (jacobian_out != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, kRows, 7, Eigen::RowMajor>> j(jacobian_out);
+      // d r / d xi = -sqrt(w) d_pred [ -[x_c]_x | I ], scaled by sqrt(rho').
+      const Eigen::Matrix<double, kRows, 3> a = (-item.sqrt_info * scale) * d_pred;
+      j.template leftCols<3>().noalias() = -a * PoseOnlyReprojectionCost<kRows>::SkewMatrix(point_cam);
+      j.template middleCols<3>(3) = a;
+      j.col(6).setZero();
+      if (robust) {
+        std::fill(jacobian_out + 7 * kRows, jacobian_out + 7 * (kRows + 1), 0.0);
+      }
+    }
+    return true;
+  }
+
+  ProjectionIntrinsics intrinsics_;
+  std::vector<Item> items_;
 };
 
 }  // namespace voom
