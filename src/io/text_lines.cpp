@@ -1,6 +1,7 @@
 #include "voom/io/text_lines.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -10,6 +11,8 @@ namespace voom {
 
 void ForEachDataLine(const std::string& path,
                      const std::function<void(const std::vector<std::string>&, size_t)>& fn) {
+  // A directory opens as a stream on Linux and reads as empty: say what it is instead.
+  if (std::filesystem::is_directory(path)) throw InputError(path + ": is a directory, not a text file");
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open file");
   std::string line;
@@ -27,6 +30,7 @@ void ForEachDataLine(const std::string& path,
     while (fields_in >> field) fields.push_back(field);
     fn(fields, number);
   }
+  if (in.bad()) throw InputError(path + ":" + std::to_string(number + 1) + ": read error");
 }
 
 double ParseDouble(const std::string& text, const std::string& path, size_t line) {

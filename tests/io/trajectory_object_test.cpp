@@ -144,6 +144,9 @@ TEST(TumTrajectory, MalformedLinesNameFileAndLine) {
   }
   const std::string missing = test::TempDir("traj") + "/missing.txt";
   EXPECT_TRUE(Contains(InputErrorOf([&] { ReadTumTrajectory(missing); }), missing));
+  // A directory passed by mistake is an error, not an empty trajectory.
+  const std::string dir = test::TempDir("trajdir");
+  EXPECT_TRUE(Contains(InputErrorOf([&] { ReadTumTrajectory(dir); }), dir));
   // Commas and tabs are accepted separators; unnormalised quaternions are normalised.
   WriteText(path, "1.5,1,2,3,0,0,0,2\n2.5\t1 2 3\t0 0 2 0\n");
   const auto poses = ReadTumTrajectory(path);
