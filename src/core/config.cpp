@@ -4,7 +4,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include <opencv2/core.hpp>
@@ -127,11 +129,18 @@ struct Writer {
 }  // namespace
 
 SystemConfig SystemConfig::Load(const std::string& path) {
-  std::ifstream probe(path);
+  if (std::filesystem::is_directory(path)) throw ConfigError(path + ": is a directory, not a camera/config file");
+  std::ifstream probe(path, std::ios::binary);
   if (!probe) throw ConfigError(path + ": cannot open the camera/config file");
+  std::stringstream buffer;
+  buffer << probe.rdbuf();
+  std::string text = buffer.str();
+  // OpenCV insists on the "%YAML:1.0" directive that ORB-SLAM2 files start with; a
+  // hand-written file without it is still plain YAML, so supply it.
+  if (text.compare(0, 5, "%YAML") != 0) text = "%YAML:1.0\n" + text;
   cv::FileStorage fs;
   try {
-    if (!fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML)) {
+    if (!fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML)) {
       throw ConfigError(path + ": not a readable YAML file");
     }
   } catch (const cv::Exception& e) {
@@ -140,6 +149,14 @@ SystemConfig SystemConfig::Load(const std::string& path) {
   SystemConfig config;
   config.source = path;
   try {
+    // A repeated key would silently keep its first value (OpenCV's lookup), so an edit
+    // appended at the end of a file would be ignored: refuse it.
+    const cv::FileNode root = fs.root();
+    if (!root.isMap() && !root.empty()) throw ConfigError(path + ": expected a map of 'Key: value' lines");
+    std::set<std::string> seen;
+    for (const cv::FileNode& node : root) {
+      if (!seen.insert(node.name()).second) throw ConfigError(path + ": key '" + node.name() + "' appears twice");
+    }
     config.Visit(Loader{fs, path});
   } catch (const cv::Exception& e) {
     throw ConfigError(path + ": malformed YAML (" + e.err + ")");

@@ -289,6 +289,28 @@ TEST(SystemConfig, MalformedYamlIsAConfigErrorNotACvException) {
   }
 }
 
+TEST(SystemConfig, FileWithoutTheYamlDirectiveLoads) {
+  // Plain YAML as people write it by hand, without ORB-SLAM2's "%YAML:1.0" first line.
+  const std::string path = test::TempDir("cfg") + "/plain.yaml";
+  const std::string text = kMinimalCamera;
+  WriteText(path, text.substr(text.find('\n') + 1));
+  const SystemConfig c = SystemConfig::Load(path);
+  ExpectFr1Camera(c);
+}
+
+TEST(SystemConfig, RepeatedKeyIsAnError) {
+  // OpenCV would keep the first value and ignore an edit appended at the end.
+  const std::string path = test::TempDir("cfg") + "/dup.yaml";
+  WriteText(path, std::string(kMinimalCamera) + "Camera.fx: 600.0\n");
+  const std::string msg = ConfigErrorOf([&] { SystemConfig::Load(path); });
+  EXPECT_TRUE(Contains(msg, path)) << msg;
+  EXPECT_TRUE(Contains(msg, "Camera.fx")) << msg;
+  EXPECT_TRUE(Contains(msg, "twice")) << msg;
+  // Unknown keys (an ORB-SLAM2 Viewer section, say) are fine.
+  WriteText(path, std::string(kMinimalCamera) + "Viewer.KeyFrameSize: 0.05\nViewer.ViewpointF: 500\n");
+  EXPECT_NO_THROW(SystemConfig::Load(path));
+}
+
 TEST(SystemConfig, MissingFileIsAConfigErrorNamingIt) {
   const std::string path = test::TempDir("cfg") + "/does_not_exist.yaml";
   const std::string msg = ConfigErrorOf([&] { SystemConfig::Load(path); });
