@@ -1,0 +1,197 @@
+#include "voom/features/frame_features.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+#include "voom/core/error.h"
+
+namespace voom {
+
+FeatureGrid::FeatureGrid(const ImageBounds& bounds, const std::vector<cv::KeyPoint>& keypoints, int cols, int rows)
+    : bounds_(bounds), cols_(cols), rows_(rows) {
+  inv_cell_w_ = cols / std::max(bounds.max_x - bounds.min_x, 1e-3f);
+  inv_cell_h_ = rows / std::max(bounds.max_y - bounds.min_y, 1e-3f);
+  // Counting sort into cells: two passes, no per-cell allocations.
+  cell_start_.assign(cols * rows + 1, 0);
+  std::vector<int> cell_of(keypoints.size());
+  for (size_t i = 0; i < keypoints.size(); ++i) {
+    int cx, cy;
+    CellOf(keypoints[i].pt.x, keypoints[i].pt.y, &cx, &cy);
+    cell_of[i] = cy * cols + cx;
+    ++cell_start_[cell_of[i] + 1];
+  }
+  for (int c = 0; c < cols * rows; ++c) cell_start_[c + 1] += cell_start_[c];
+  indices_.resize(keypoints.size());
+  std::vector<int> fill(cell_start_.begin(), cell_start_.end() - 1);
+  for (size_t i = 0; i < keypoints.size(); ++i) indices_[fill[cell_of[i]]++] = static_cast<int>(i);
+}
+
+void FeatureGrid::CellOf(float u, float v, int* cx, int* cy) const {
+  const float fx = std::floor((u - bounds_.min_x) * inv_cell_w_);
+  const float fy = std::floor((v - bounds_.min_y) * inv_cell_h_);
+  // Clamp in float first: a far-away (or NaN) coordinate must not overflow the int cast.
+  *cx = std::isfinite(fx) ? static_cast<int>(std::clamp(fx, 0.0f, float(cols_ - 1))) : 0;
+  *cy = std::isfinite(fy) ? static_cast<int>(std::clamp(fy, 0.0f, float(rows_ - 1))) : 0;
+}
+
+void FeatureGrid::FeaturesInArea(const std::vector<cv::KeyPoint>& keypoints, float x, float y, float radius,
+                                 int min_level, int max_level, std::vector<int>* out) const {
+  out->clear();
+  if (cols_ == 0 || !(radius >= 0) || !std::isfinite(x) || !std::isfinite(y)) return;
+  int cx0, cy0, cx1, cy1;
+  CellOf(x - radius, y - radius, &cx0, &cy0);
+  CellOf(x + radius, y + radius, &cx1, &cy1);
+  const bool check_min = min_level > 0, check_max = max_level >= 0;
+  for (int cy = cy0; cy <= cy1; ++cy) {
+    for (int cx = cx0; cx <= cx1; ++cx) {
+      const int c = cy * cols_ + cx;
+      for (int k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
+        const int i = indices_[k];
+        const cv::KeyPoint& kp = keypoints[i];
+        if (check_min && kp.octave < min_level) continue;
+        if (check_max && kp.octave > max_level) continue;
+        if (std::abs(kp.pt.x - x) < radius && std::abs(kp.pt.y - y) < radius) out->push_back(i);
+      }
+    }
+  }
+  // Cells are visited row by row; callers (and tests) like a canonical order.
+  std::sort(out->begin(), out->end());
+}
+
+std::vector<int> FrameFeatures::FeaturesInArea(float x, float y, float radius, int min_level, int max_level) const {
+  std::vector<int> out;
+  grid.FeaturesInArea(keypoints_undistorted, x, y, radius, min_level, max_level, &out);
+  return out;
+}
+
+void FrameFeatures::FeaturesInArea(float x, float y, float radius, int min_level, int max_level,
+                                   std::vector<int>* out) const {
+  grid.FeaturesInArea(keypoints_undistorted, x, y, radius, min_level, max_level, out);
+}
+
+Eigen::Vector3d FrameFeatures::UnprojectKeypoint(size_t i, const PinholeCamera& camera) const {
+  const cv::Point2f& p = keypoints_undistorted[i].pt;
+  return camera.Unproject(Eigen::Vector2d(p.x, p.y), depth[i]);
+}
+
+KeypointData FrameFeatures::ToKeypointData(size_t i) const {
+  KeypointData k;
+  k.u = keypoints_undistorted[i].pt.x;
+  k.v = keypoints_undistorted[i].pt.y;
+  k.octave = keypoints_undistorted[i].octave;
+  k.angle = keypoints_undistorted[i].angle;
+  k.depth = depth[i] > 0 ? depth[i] : -1.0f;
+  k.u_right = depth[i] > 0 ? u_right[i] : -1.0f;
+  return k;
+}
+
+std::vector<cv::Point2f> UndistortPoints(const std::vector<cv::Point2f>& distorted, const PinholeCamera& camera) {
+  std::vector<cv::Point2f> out(distorted.size());
+  if (!camera.HasDistortion()) {
+    std::copy(distorted.begin(), distorted.end(), out.begin());
+    return out;
+  }
+  for (size_t i = 0; i < distorted.size(); ++i) {
+    const Eigen::Vector2d u = camera.Undistort(Eigen::Vector2d(distorted[i].x, distorted[i].y));
+    out[i] = cv::Point2f(static_cast<float>(u.x()), static_cast<float>(u.y()));
+  }
+  return out;
+}
+
+cv::Mat ToGray(const cv::Mat& image, bool rgb_order) {
+  if (image.channels() == 1) return image;
+  cv::Mat gray;
+  if (image.channels() == 3) {
+    cv::cvtColor(image, gray, rgb_order ? cv::COLOR_RGB2GRAY : cv::COLOR_BGR2GRAY);
+  } else if (image.channels() == 4) {
+    cv::cvtColor(image, gray, rgb_order ? cv::COLOR_RGBA2GRAY : cv::COLOR_BGRA2GRAY);
+  } else {
+    throw InputError("ToGray: unsupported image with " + std::to_string(image.channels()) + " channels");
+  }
+  return gray;
+}
+
+FrameFeatureExtractor::FrameFeatureExtractor(const PinholeCamera& camera, const SystemConfig& config)
+    : camera_(camera),
+      bf_(static_cast<float>(config.bf)),
+      close_depth_(static_cast<float>(config.CloseDepth())),
+      orb_(config.orb) {
+  const Eigen::Vector4d b = camera.UndistortedBounds();
+  bounds_ = {static_cast<float>(b[0]), static_cast<float>(b[1]), static_cast<float>(b[2]), static_cast<float>(b[3])};
+}
+
+FrameFeatures FrameFeatureExtractor::Extract(const cv::Mat& gray, const cv::Mat& depth_m) {
+  if (!depth_m.empty()) {
+    if (depth_m.type() != CV_32FC1) {
+      throw InputError("ExtractFrameFeatures: depth must be CV_32F metres, got type " + std::to_string(depth_m.type()));
+    }
+    if (depth_m.size() != gray.size()) {
+      throw InputError("ExtractFrameFeatures: depth " + std::to_string(depth_m.cols) + "x" +
+                       std::to_string(depth_m.rows) + " does not match the image " + std::to_string(gray.cols) + "x" +
+                       std::to_string(gray.rows));
+    }
+  }
+  FrameFeatures f;
+  orb_.Extract(gray, &f.keypoints, &f.descriptors);
+  const size_t n = f.keypoints.size();
+  f.scales = orb_.scales();
+  f.bounds = bounds_;
+  f.bf = bf_;
+  f.close_depth = close_depth_;
+
+  std::vector<cv::Point2f> distorted(n);
+  for (size_t i = 0; i < n; ++i) distorted[i] = f.keypoints[i].pt;
+  const std::vector<cv::Point2f> undistorted = UndistortPoints(distorted, camera_);
+  f.keypoints_undistorted = f.keypoints;
+  for (size_t i = 0; i < n; ++i) f.keypoints_undistorted[i].pt = undistorted[i];
+
+  f.depth.assign(n, -1.0f);
+  f.u_right.assign(n, -1.0f);
+  if (!depth_m.empty()) {
+    for (size_t i = 0; i < n; ++i) {
+      // Nearest depth pixel of the distorted keypoint: the depth image is registered to
+      // the raw colour image, not to the undistorted one.
+      const int x = std::clamp(cvRound(f.keypoints[i].pt.x), 0, depth_m.cols - 1);
+      const int y = std::clamp(cvRound(f.keypoints[i].pt.y), 0, depth_m.rows - 1);
+      const float d = depth_m.at<float>(y, x);
+      if (std::isfinite(d) && d > 0) {
+        f.depth[i] = d;
+        f.u_right[i] = undistorted[i].x - bf_ / d;
+      }
+    }
+  }
+  f.grid = FeatureGrid(f.bounds, f.keypoints_undistorted);
+  return f;
+}
+
+FrameFeatures ExtractFrameFeatures(const cv::Mat& gray, const cv::Mat& depth_m, const PinholeCamera& camera,
+                                   const SystemConfig& config) {
+  struct Cache {
+    PinholeCamera camera;
+    SystemConfig config;
+    std::unique_ptr<FrameFeatureExtractor> extractor;
+  };
+  thread_local Cache cache;
+  auto same_camera = [](const PinholeCamera& a, const PinholeCamera& b) {
+    return a.fx == b.fx && a.fy == b.fy && a.cx == b.cx && a.cy == b.cy && a.k1 == b.k1 && a.k2 == b.k2 &&
+           a.p1 == b.p1 && a.p2 == b.p2 && a.k3 == b.k3 && a.width == b.width && a.height == b.height;
+  };
+  const OrbOptions& o = config.orb;
+  const OrbOptions& c = cache.config.orb;
+  const bool same = cache.extractor && same_camera(cache.camera, camera) && cache.config.bf == config.bf &&
+                    cache.config.th_depth == config.th_depth && cache.config.camera.fx == config.camera.fx &&
+                    o.num_features == c.num_features && o.scale_factor == c.scale_factor &&
+                    o.num_levels == c.num_levels && o.initial_fast_threshold == c.initial_fast_threshold &&
+                    o.min_fast_threshold == c.min_fast_threshold;
+  if (!same) {
+    cache.camera = camera;
+    cache.config = config;
+    cache.extractor = std::make_unique<FrameFeatureExtractor>(camera, config);
+  }
+  return cache.extractor->Extract(gray, depth_m);
+}
+
+}  // namespace voom
