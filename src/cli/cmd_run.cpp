@@ -1,19 +1,164 @@
-// `voom run`: not built yet (see the issue tracker).
+// `voom run`: tracks and maps an RGB-D sequence, writes trajectory, keyframes, map,
+// objects and statistics.
+#include <chrono>
 #include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <spdlog/spdlog.h>
 
 #include "cli/commands.h"
+#include "voom/core/atomic_file.h"
+#include "voom/core/error.h"
+#include "voom/core/progress.h"
+#include "voom/io/tum_sequence.h"
+#include "voom/mapping/slam_system.h"
+
 
 namespace voom::cli {
 
+namespace fs = std::filesystem;
+
+namespace {
+
+struct RunArgs {
+  std::string sequence;
+  std::string config;       // default: SEQUENCE/camera.yaml
+  std::string detections;   // default: SEQUENCE/detections.json when present; "none" disables
+  std::string out = "out";
+  std::string objects;      // off | odometry | mapping | full (default from config: full)
+  std::string association;  // da1..da4 (default from config: da4)
+  std::string observation;  // m1 | m2 (default from config: m2)
+  int max_frames = 0;       // 0 = all
+  bool sequential = false;
+  bool snapshot = false;
+  std::vector<std::string> overrides;  // Key=Value
+};
+
+void WriteStats(const std::string& path, const RunStats& stats, double wall_seconds, double sequence_seconds,
+                const SystemConfig& config, bool objects_enabled) {
+  nlohmann::json timing = nlohmann::json::object();
+  for (const auto& [stage, s] : stats.timing) {
+    timing[stage] = {{"count", s.count}, {"median_ms", s.median_ms}, {"p90_ms", s.p90_ms}, {"mean_ms", s.mean_ms},
+                     {"total_ms", s.total_ms}};
+  }
+  nlohmann::json j = {{"frames", stats.frames},
+                      {"tracked_frames", stats.tracked},
+                      {"lost_frames", stats.lost},
+                      {"relocalised", stats.relocalised},
+                      {"keyframes", stats.keyframes},
+                      {"map_points", stats.map_points},
+                      {"objects", stats.objects},
+                      {"objects_mode", objects_enabled ? config.objects.mode : std::string("none")},
+                      {"association", config.objects.association},
+                      {"observation", config.objects.observation},
+                      {"wall_time_s", wall_seconds},
+                      {"sequence_duration_s", sequence_seconds},
+                      {"real_time_factor", wall_seconds > 0 ? sequence_seconds / wall_seconds : 0.0},
+                      {"timing_ms", timing}};
+  WriteFileAtomically(path, [&](std::ostream& out) { out << j.dump(2) << "\n"; });
+}
+
+int Run(const RunArgs& args) {
+  const auto start = std::chrono::steady_clock::now();
+  const TumSequence sequence = TumSequence::Open(args.sequence);
+  const std::string config_path =
+      args.config.empty() ? (fs::path(args.sequence) / "camera.yaml").string() : args.config;
+  SystemConfig config = SystemConfig::Load(config_path);
+  for (const auto& kv : args.overrides) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos) throw ConfigError("--set " + kv + ": expected Key=Value");
+    config.Set(kv.substr(0, eq), kv.substr(eq + 1));
+  }
+  if (!args.objects.empty()) config.objects.mode = args.objects;
+  if (!args.association.empty()) config.objects.association = args.association;
+  if (!args.observation.empty()) config.objects.observation = args.observation;
+  config.Check();
+
+  std::unique_ptr<DetectionFile> detections;
+  std::string detections_path = args.detections;
+  if (detections_path.empty()) {
+    const fs::path candidate = fs::path(args.sequence) / "detections.json";
+    if (fs::exists(candidate)) detections_path = candidate.string();
+  }
+  if (!detections_path.empty() && detections_path != "none") {
+    detections = std::make_unique<DetectionFile>(DetectionFile::Read(detections_path));
+    spdlog::info("detections: {} ({} frames, {} detections)", detections_path, detections->frames().size(),
+                 detections->NumDetections());
+  }
+  const bool objects_enabled = detections != nullptr;
+
+  EnsureDirectory(args.out);
+  const size_t total = args.max_frames > 0 ? std::min<size_t>(args.max_frames, sequence.size()) : sequence.size();
+  spdlog::info("sequence: {} ({} frames), config: {}", args.sequence, total, config_path);
+
+  SlamSystem system(config, args.sequential, objects_enabled);
+  Progress progress("voom run", total);
+  for (size_t i = 0; i < total; ++i) {
+    RgbdInput input;
+    input.timestamp = sequence.entry(i).rgb_time;
+    input.color = sequence.LoadColor(i);
+    if (config.rgb == 0) cv::cvtColor(input.color, input.color, cv::COLOR_RGB2BGR);
+    input.depth = sequence.LoadDepth(i, config.depth_map_factor);
+    if (input.depth.size() != input.color.size())
+      throw InputError(sequence.DepthPath(i) + ": depth image size differs from the colour image");
+    if (input.color.cols != config.camera.width || input.color.rows != config.camera.height)
+      throw InputError(sequence.RgbPath(i) + ": image size " + std::to_string(input.color.cols) + "x" +
+                       std::to_string(input.color.rows) + " differs from the camera file's " +
+                       std::to_string(config.camera.width) + "x" + std::to_string(config.camera.height));
+    input.rgb_path = sequence.entry(i).rgb_path;
+    input.depth_path = sequence.entry(i).depth_path;
+    if (detections) input.detections = detections->Find(input.rgb_path);
+    system.Track(input);
+    progress.Update(i + 1);
+  }
+  progress.Finish();
+  system.Finish();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double duration =
+      total > 1 ? sequence.entry(total - 1).rgb_time - sequence.entry(0).rgb_time + 1.0 / config.fps : 1.0 / config.fps;
+
+  const fs::path out(args.out);
+  WriteTumTrajectory((out / "trajectory.txt").string(), system.FrameTrajectory());
+  WriteTumTrajectory((out / "keyframes.txt").string(), system.KeyframeTrajectory());
+  const MapData map = system.ExportMap(fs::absolute(args.sequence).lexically_normal().string());
+  SaveMapFile((out / "map.voom").string(), map);
+  WriteObjectFile((out / "objects.json").string(), system.ExportObjects(), true);
+  const RunStats stats = system.Stats();
+  WriteStats((out / "stats.json").string(), stats, wall, duration, config, objects_enabled);
+  if (args.snapshot) spdlog::warn("--snapshot: the renderer is not wired in yet");
+
+  std::printf("frames %zu, tracked %zu, lost %zu, relocalised %zu, keyframes %zu, map points %zu, objects %zu\n",
+              stats.frames, stats.tracked, stats.lost, stats.relocalised, stats.keyframes, stats.map_points,
+              stats.objects);
+  std::printf("wall time %.2f s for %.2f s of sequence (%.2fx real time); outputs in %s\n", wall, duration,
+              duration / wall, args.out.c_str());
+  return 0;
+}
+
+}  // namespace
+
 void AddRunCommand(CLI::App& app, CommandAction& action) {
-  CLI::App* sub = app.add_subcommand("run", "(not implemented yet)");
-  sub->allow_extras();
-  sub->callback([&action] {
-    action = [] {
-      std::fprintf(stderr, "voom run: not implemented yet\n");
-      return 2;
-    };
-  });
+  auto args = std::make_shared<RunArgs>();
+  CLI::App* sub = app.add_subcommand("run", "Track and map an RGB-D sequence (TUM layout)");
+  sub->add_option("--sequence", args->sequence, "Sequence folder (TUM layout)")->required();
+  sub->add_option("--config", args->config, "Camera/system YAML (default: SEQUENCE/camera.yaml)");
+  sub->add_option("--detections", args->detections,
+                  "VOOM detection JSON (default: SEQUENCE/detections.json when present; 'none' disables objects)");
+  sub->add_option("--out", args->out, "Output folder")->capture_default_str();
+  sub->add_option("--objects", args->objects, "How objects are used: off|odometry|mapping|full (default full)")
+      ->check(CLI::IsMember({"off", "odometry", "mapping", "full"}));
+  sub->add_option("--association", args->association, "Object data association: da1|da2|da3|da4 (default da4)")
+      ->check(CLI::IsMember({"da1", "da2", "da3", "da4"}));
+  sub->add_option("--observation", args->observation, "Observed ellipse model: m1 (box) | m2 (contour) (default m2)")
+      ->check(CLI::IsMember({"m1", "m2"}));
+  sub->add_option("--max-frames", args->max_frames, "Process at most N frames (0 = all)")->check(CLI::NonNegativeNumber);
+  sub->add_flag("--sequential", args->sequential, "Run local mapping inline (deterministic)");
+  sub->add_flag("--snapshot", args->snapshot, "Also render OUT/snapshot.png");
+  sub->add_option("--set", args->overrides, "Override a config key: --set Key=Value (repeatable)");
+  sub->callback([args, &action] { action = [args] { return Run(*args); }; });
 }
 
 }  // namespace voom::cli

@@ -1,0 +1,172 @@
+#pragma once
+// The live map: keyframes, map points and their graphs (point covisibility, spanning
+// tree), shared by the tracking and local-mapping threads.
+//
+// Concurrency: one lock, Map::mutex(), guards every mutable part of the graph (poses,
+// positions, observations, connections, flags); take it for any read or write of them.
+// A keyframe's features are immutable after creation and can be read without the lock.
+// The Map owns every keyframe and point until it is destroyed; culled ones are flagged
+// bad and leave the live sets but are not freed, so raw pointers held in the graph or
+// by a thread stay valid.
+#include <array>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "voom/features/frame_features.h"
+#include "voom/map/map_data.h"
+
+namespace voom {
+
+class KeyFrame;
+class MapPoint;
+
+// Orders graph nodes by id, so every iteration over a graph is deterministic.
+struct ById {
+  template <class T>
+  bool operator()(const T* a, const T* b) const { return a->id < b->id; }
+};
+
+class MapPoint {
+ public:
+  MapPoint(int64_t id, const Eigen::Vector3d& position_world, KeyFrame* reference_keyframe, int64_t created_frame);
+
+  const int64_t id;
+  Eigen::Vector3d position;                         // world, metres
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero(); // mean unit viewing direction (point - camera)
+  float min_distance = 0, max_distance = 0;         // scale-invariance range
+  Descriptor descriptor{};                          // the observation descriptor closest to all others
+  std::array<uint8_t, 3> color = {128, 128, 128};   // RGB
+  std::map<KeyFrame*, int, ById> observations;      // keyframe -> keypoint index
+  KeyFrame* reference_keyframe;
+  const int64_t first_keyframe_id;
+  const int64_t created_frame;
+  int visible = 1, found = 1;                       // frames that could / did see it
+  bool bad = false;
+  MapPoint* replaced_by = nullptr;
+  int64_t object_id = -1;
+
+  // Tracking-thread scratch.
+  bool track_in_view = false;
+  float track_u = 0, track_v = 0, track_u_right = -1, track_view_cos = 0;
+  int track_level = 0;
+  int64_t track_reference_for_frame = -1, last_frame_seen = -1;
+  // Local-mapping-thread scratch.
+  int64_t fuse_candidate_for_keyframe = -1, ba_local_for_keyframe = -1;
+
+  // Observation count as ORB-SLAM2 counts it: a keypoint with depth counts twice.
+  int NumObservations() const { return num_observations_; }
+  void AddObservation(KeyFrame* keyframe, int index);
+  // Returns true when the point became bad (too few observations left).
+  bool EraseObservation(KeyFrame* keyframe);
+  int IndexIn(const KeyFrame* keyframe) const;
+  // Mean viewing direction and distance range from the observations.
+  void UpdateNormalAndDepth();
+  // The observation descriptor with the least median distance to the others.
+  void ComputeDistinctiveDescriptor();
+  float FoundRatio() const { return visible > 0 ? float(found) / float(visible) : 0.f; }
+  float MinDistanceInvariance() const { return 0.8f * min_distance; }
+  float MaxDistanceInvariance() const { return 1.2f * max_distance; }
+  // Pyramid level where the point should be seen at `distance` (ORB-SLAM2 PredictScale).
+  int PredictScale(float distance, const ScalePyramid& scales) const;
+  // Follows the replacement chain; nullptr if the end is bad.
+  MapPoint* Resolve();
+
+ private:
+  int num_observations_ = 0;
+};
+
+class KeyFrame {
+ public:
+  KeyFrame(int64_t id, int64_t frame_id, double timestamp, FrameFeatures features, const Rigid3& cam_from_world);
+
+  const int64_t id;
+  const int64_t frame_id;
+  const double timestamp;
+  const FrameFeatures features;   // immutable
+  std::string rgb_path, depth_path;
+
+  Rigid3 cam_from_world;
+  Rigid3 WorldFromCam() const { return cam_from_world.Inverse(); }
+  Eigen::Vector3d CameraCenter() const { return cam_from_world.Inverse().translation(); }
+
+  std::vector<MapPoint*> points;  // per keypoint, nullptr = none
+  // Point covisibility graph and spanning tree.
+  std::map<KeyFrame*, int, ById> connections;
+  std::vector<KeyFrame*> ordered_connections;  // by weight, descending
+  std::vector<int> ordered_weights;
+  KeyFrame* parent = nullptr;
+  std::set<KeyFrame*, ById> children;
+  // Set when the keyframe is culled: its pose relative to its parent at that time, so
+  // frames that referenced it can still be placed.
+  Rigid3 cam_from_parent;
+  // Objects observed in this keyframe (object graph): object id -> detection count.
+  std::map<int64_t, int> objects;
+  bool bad = false;
+
+  // Scratch of the threads.
+  int64_t track_reference_for_frame = -1, reloc_query = -1;
+  int64_t fuse_target_for_keyframe = -1, ba_local_for_keyframe = -1, ba_fixed_for_keyframe = -1;
+
+  void AddPoint(MapPoint* point, int index) { points[size_t(index)] = point; }
+  void ErasePoint(MapPoint* point);
+  std::vector<MapPoint*> MapPoints() const;  // good points, by id
+  // Points observed by at least `min_observations` keyframes.
+  int TrackedPoints(int min_observations) const;
+  // Recomputes the covisibility edges (>= 15 shared points, or the best one) and attaches
+  // this keyframe to the spanning tree the first time.
+  void UpdateConnections();
+  void AddConnection(KeyFrame* other, int weight);
+  void EraseConnection(KeyFrame* other);
+  std::vector<KeyFrame*> BestCovisibles(size_t n) const;
+  int Weight(KeyFrame* other) const;
+  // Median depth of its points in this camera (for triangulation baselines).
+  float SceneMedianDepth() const;
+  bool InImage(float u, float v) const { return features.bounds.Contains(u, v); }
+
+ private:
+  void SortConnections();
+};
+
+class Map {
+ public:
+  std::mutex& mutex() { return mutex_; }
+
+  KeyFrame* AddKeyFrame(int64_t frame_id, double timestamp, FrameFeatures features, const Rigid3& cam_from_world);
+  MapPoint* AddPoint(const Eigen::Vector3d& position_world, KeyFrame* reference, int64_t frame_id);
+  // Flags a point bad, removes its observations from keyframes and the live set.
+  void ErasePoint(MapPoint* point);
+  // Replaces `old_point` by `new_point` everywhere (fusion of duplicates).
+  void ReplacePoint(MapPoint* old_point, MapPoint* new_point);
+  // Flags a keyframe bad, detaches it from the graphs and repairs the spanning tree.
+  void EraseKeyFrame(KeyFrame* keyframe);
+
+  std::vector<KeyFrame*> KeyFrames() const;   // live, by id
+  std::vector<MapPoint*> Points() const;      // live, by id
+  size_t NumKeyFrames() const { return keyframes_.size(); }
+  size_t NumPoints() const { return points_.size(); }
+  KeyFrame* FindKeyFrame(int64_t id) const;
+  MapPoint* FindPoint(int64_t id) const;
+  // Every keyframe ever created (bad ones too), by id: frames keep references to them.
+  const std::vector<std::unique_ptr<KeyFrame>>& AllKeyFrames() const { return all_keyframes_; }
+
+  // Plain-data picture of the live map (objects are added by the caller).
+  MapData ToData() const;
+
+ private:
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<KeyFrame>> all_keyframes_;
+  std::vector<std::unique_ptr<MapPoint>> all_points_;
+  std::map<int64_t, KeyFrame*> keyframes_;
+  std::map<int64_t, MapPoint*> points_;
+  int64_t next_point_id_ = 0;
+};
+
+// Hamming distance of two 256-bit descriptors.
+int DescriptorDistance(const Descriptor& a, const Descriptor& b);
+
+}  // namespace voom

@@ -1,0 +1,76 @@
+#pragma once
+// ORB-SLAM2-style local mapping (no loop closure): keyframe insertion, recent map point
+// culling, new points by triangulation with covisible keyframes, fusion of duplicates,
+// local bundle adjustment and redundant-keyframe culling. Runs in its own thread, or
+// inline (`sequential`) for deterministic runs. Objects plug in through
+// `extra_ba_keyframes`: keyframes retrieved through the object graph join local BA.
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <list>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "voom/core/config.h"
+#include "voom/core/timing.h"
+#include "voom/map/map.h"
+#include "voom/tracking/keyframe_sink.h"
+#include "voom/tracking/pose_optimizer.h"
+
+namespace voom {
+
+class LocalMapper : public KeyFrameSink {
+ public:
+  LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer, bool sequential);
+  ~LocalMapper() override;
+
+  void InsertKeyFrame(KeyFrame* keyframe) override;
+  bool Idle() const override;
+  size_t QueueSize() const override;
+  void InterruptBundleAdjustment() override { abort_ba_ = true; }
+
+  // Processes everything queued and stops the thread.
+  void Finish();
+
+  // Hook (objects): extra keyframes for the local BA of `keyframe`, called with the map
+  // locked. They are optimised with the local window.
+  std::function<std::vector<KeyFrame*>(KeyFrame* keyframe)> extra_ba_keyframes;
+  // Hook (objects): called after local BA with the map unlocked, e.g. to re-optimise objects.
+  std::function<void(KeyFrame* keyframe)> after_bundle_adjustment;
+
+  size_t num_bundle_adjustments() const { return num_ba_; }
+
+ private:
+  void Loop();
+  void ProcessKeyFrame(KeyFrame* keyframe);
+  void InsertIntoMap(KeyFrame* keyframe);
+  void CullRecentPoints(KeyFrame* keyframe);
+  void CreateNewPoints(KeyFrame* keyframe);
+  void FuseWithNeighbours(KeyFrame* keyframe);
+  // Projects `points` into `keyframe` and merges them with its points (ORB-SLAM2 Fuse).
+  int Fuse(KeyFrame* keyframe, const std::vector<MapPoint*>& points, float radius);
+  void LocalBundleAdjustment(KeyFrame* keyframe);
+  void CullKeyFrames(KeyFrame* keyframe);
+  bool HasQueued() const;
+
+  SystemConfig config_;
+  PinholeCamera pinhole_;
+  ProjectionIntrinsics intrinsics_;
+  Map& map_;
+  StageTimer& timer_;
+  const bool sequential_;
+
+  mutable std::mutex queue_mutex_;
+  std::condition_variable queue_cv_;
+  std::deque<KeyFrame*> queue_;
+  bool busy_ = false;
+  bool finish_requested_ = false;
+  std::atomic<bool> abort_ba_{false};
+  std::list<MapPoint*> recent_points_;
+  size_t num_ba_ = 0;
+  std::thread thread_;
+};
+
+}  // namespace voom

@@ -1,0 +1,62 @@
+#pragma once
+// The whole VOOM pipeline behind one object: tracking in the caller's thread, local
+// mapping in its own thread (or inline with `sequential`), objects when detections
+// are given. `voom run` feeds it frames and writes what it returns.
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "voom/core/config.h"
+#include "voom/core/timing.h"
+#include "voom/io/detections.h"
+#include "voom/io/object_file.h"
+#include "voom/io/trajectory.h"
+#include "voom/map/map_data.h"
+
+namespace voom {
+
+struct RgbdInput {
+  double timestamp = 0;
+  cv::Mat color;                 // 8-bit BGR as read by OpenCV
+  cv::Mat depth;                 // CV_32F metres, 0 = no reading, registered to colour
+  const FrameDetections* detections = nullptr;  // nullptr = none for this frame
+  std::string rgb_path;          // relative to the sequence folder (stored in keyframes)
+  std::string depth_path;
+};
+
+enum class TrackState { kNotInitialised, kOk, kRelocalised, kLost };
+
+struct RunStats {
+  size_t frames = 0, tracked = 0, lost = 0, relocalised = 0;
+  size_t keyframes = 0, map_points = 0, objects = 0;
+  std::map<std::string, StageTimer::Summary> timing;  // ms
+};
+
+class SlamSystem {
+ public:
+  SlamSystem(const SystemConfig& config, bool sequential, bool objects_enabled);
+  ~SlamSystem();
+  SlamSystem(const SlamSystem&) = delete;
+  SlamSystem& operator=(const SlamSystem&) = delete;
+
+  TrackState Track(const RgbdInput& input);
+  // Drains the local-mapping queue and stops its thread.
+  void Finish();
+
+  // Tracked frames only (lost frames are omitted), poses re-expressed through their
+  // reference keyframes' optimised poses.
+  std::vector<StampedPose> FrameTrajectory() const;
+  std::vector<StampedPose> KeyframeTrajectory() const;
+  MapData ExportMap(const std::string& sequence_dir) const;
+  std::vector<ObjectRecord> ExportObjects() const;
+  RunStats Stats() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace voom

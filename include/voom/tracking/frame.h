@@ -1,0 +1,36 @@
+#pragma once
+// The frame being tracked: its features, pose estimate and matches to map points.
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "voom/features/frame_features.h"
+#include "voom/map/map.h"
+
+namespace voom {
+
+struct Frame {
+  int64_t id = -1;
+  double timestamp = 0;
+  FrameFeatures features;
+  Rigid3 cam_from_world;
+  bool has_pose = false;
+  std::vector<MapPoint*> points;  // per keypoint, nullptr = unmatched
+  std::vector<bool> outliers;     // per keypoint, set by pose optimisation
+  KeyFrame* reference_keyframe = nullptr;
+  cv::Mat color;  // BGR, kept for the keyframe it may become (point colours, objects)
+  cv::Mat depth;  // metres
+
+  void ResetMatches() {
+    points.assign(features.size(), nullptr);
+    outliers.assign(features.size(), false);
+  }
+  int NumMatches() const {
+    int n = 0;
+    for (size_t i = 0; i < points.size(); ++i) n += (points[i] && !outliers[i]) ? 1 : 0;
+    return n;
+  }
+};
+
+}  // namespace voom

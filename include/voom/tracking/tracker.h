@@ -1,0 +1,118 @@
+#pragma once
+// ORB-SLAM2-style RGB-D tracking (no loop closure): constant-velocity motion model with
+// projection matching, reference-keyframe fallback by descriptor matching, local-map
+// tracking, keyframe decision and relocalisation. Objects plug in through
+// ObjectGuide: extra matches before the first pose optimisation (coarse-to-fine).
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "voom/core/config.h"
+#include "voom/core/timing.h"
+#include "voom/features/frame_features.h"
+#include "voom/map/map.h"
+#include "voom/tracking/frame.h"
+#include "voom/tracking/keyframe_sink.h"
+#include "voom/tracking/pose_optimizer.h"
+
+namespace voom {
+
+enum class TrackingState { kNotInitialised, kOk, kLost };
+
+// Map points an object offers to a frame: keypoints inside the object's detection are
+// matched against them by descriptor (they may have been seen long ago).
+struct ObjectPointCandidates {
+  std::vector<int> keypoint_indices;   // keypoints of the frame inside the detection
+  std::vector<MapPoint*> points;       // map points attached to the associated object
+};
+
+class ObjectGuide {
+ public:
+  virtual ~ObjectGuide() = default;
+  // Called with the map locked and the frame's predicted pose. Returns candidate sets.
+  virtual std::vector<ObjectPointCandidates> CandidatesFor(const Frame& frame) = 0;
+  // Called after a keyframe has been created from `frame` (map locked).
+  virtual void OnKeyFrame(KeyFrame* keyframe, const Frame& frame) = 0;
+};
+
+// One tracked frame, stored relative to its reference keyframe so that the final
+// trajectory follows the keyframes' optimised poses.
+struct TrackedFrameRecord {
+  double timestamp = 0;
+  KeyFrame* reference = nullptr;
+  Rigid3 cam_from_reference;
+};
+
+class Tracker {
+ public:
+  Tracker(const SystemConfig& config, Map& map, StageTimer& timer);
+
+  void SetKeyFrameSink(KeyFrameSink* sink) { sink_ = sink; }
+  void SetObjectGuide(ObjectGuide* guide) { object_guide_ = guide; }
+
+  // Tracks one frame. `color` BGR 8-bit, `depth` CV_32F metres. Returns the state.
+  TrackingState Track(double timestamp, const cv::Mat& color, const cv::Mat& depth, const std::string& rgb_path,
+                      const std::string& depth_path);
+  // True when the last Track() call recovered from a lost state.
+  bool JustRelocalised() const { return just_relocalised_; }
+  const Frame& LastFrame() const { return last_frame_; }
+  // Keyframe created by the last Track() call, or nullptr.
+  KeyFrame* LastCreatedKeyFrame() const { return created_keyframe_; }
+
+  // Final trajectory, poses through the keyframes' current (optimised) poses. Call with
+  // local mapping finished.
+  std::vector<std::pair<double, Rigid3>> WorldFromCamTrajectory() const;
+
+  size_t num_relocalisations() const { return num_relocalisations_; }
+
+ private:
+  bool Initialise(Frame& frame);
+  bool TrackWithMotionModel(Frame& frame);
+  bool TrackReferenceKeyFrame(Frame& frame);
+  bool Relocalise(Frame& frame);
+  bool TrackLocalMap(Frame& frame);
+  void AddObjectGuidedMatches(Frame& frame);
+  void UpdateLocalMap(Frame& frame);
+  int SearchLocalPoints(Frame& frame);
+  // Optimises the frame pose from its matches, flags outliers. Returns inliers.
+  int OptimizeFramePose(Frame& frame);
+  // Drops outlier matches. Returns the number of remaining matches to points seen by keyframes.
+  int DiscardOutliers(Frame& frame);
+  int SearchLastFrameByProjection(Frame& frame, float radius);
+  bool NeedNewKeyFrame(const Frame& frame) const;
+  void CreateNewKeyFrame(Frame& frame);
+  // Creates map points in `keyframe` from its closest depth keypoints (RGB-D).
+  void CreatePointsFromDepth(KeyFrame* keyframe, Frame& frame, bool initial);
+  bool IsInFrustum(MapPoint* point, const Frame& frame, float min_view_cos) const;
+  std::array<uint8_t, 3> ColorAt(const Frame& frame, size_t keypoint) const;
+
+  SystemConfig config_;
+  PinholeCamera camera_;        // with distortion (as the sensor)
+  PinholeCamera pinhole_;       // undistorted intrinsics
+  ProjectionIntrinsics intrinsics_;
+  PoseOptimizerOptions pose_options_;
+  Map& map_;
+  StageTimer& timer_;
+  FrameFeatureExtractor extractor_;
+  KeyFrameSink* sink_ = nullptr;
+  ObjectGuide* object_guide_ = nullptr;
+
+  TrackingState state_ = TrackingState::kNotInitialised;
+  Frame last_frame_;
+  int64_t next_frame_id_ = 0;
+  KeyFrame* reference_keyframe_ = nullptr;
+  KeyFrame* last_keyframe_ = nullptr;
+  KeyFrame* created_keyframe_ = nullptr;
+  int64_t last_keyframe_frame_id_ = 0;
+  int64_t last_relocalisation_frame_id_ = -1000;
+  bool velocity_valid_ = false;
+  Rigid3 velocity_;  // cam_from_last_cam of the last tracked step
+  int matches_inliers_ = 0;
+  bool just_relocalised_ = false;
+  size_t num_relocalisations_ = 0;
+  std::vector<KeyFrame*> local_keyframes_;
+  std::vector<MapPoint*> local_points_;
+  std::vector<TrackedFrameRecord> records_;
+};
+
+}  // namespace voom

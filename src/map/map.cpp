@@ -1,0 +1,359 @@
+#include "voom/map/map.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "voom/features/orb_matcher.h"
+
+namespace voom {
+
+int DescriptorDistance(const Descriptor& a, const Descriptor& b) { return HammingDistance(a, b); }
+
+// ---------------------------------------------------------------------------- MapPoint
+
+MapPoint::MapPoint(int64_t id_in, const Eigen::Vector3d& position_world, KeyFrame* reference, int64_t frame)
+    : id(id_in), position(position_world), reference_keyframe(reference),
+      first_keyframe_id(reference ? reference->id : -1), created_frame(frame) {}
+
+void MapPoint::AddObservation(KeyFrame* keyframe, int index) {
+  if (observations.count(keyframe)) return;
+  observations[keyframe] = index;
+  num_observations_ += keyframe->features.HasDepth(size_t(index)) ? 2 : 1;
+}
+
+bool MapPoint::EraseObservation(KeyFrame* keyframe) {
+  auto it = observations.find(keyframe);
+  if (it == observations.end()) return false;
+  num_observations_ -= keyframe->features.HasDepth(size_t(it->second)) ? 2 : 1;
+  observations.erase(it);
+  if (reference_keyframe == keyframe) reference_keyframe = observations.empty() ? nullptr : observations.begin()->first;
+  return num_observations_ <= 2;
+}
+
+int MapPoint::IndexIn(const KeyFrame* keyframe) const {
+  auto it = observations.find(const_cast<KeyFrame*>(keyframe));
+  return it == observations.end() ? -1 : it->second;
+}
+
+void MapPoint::UpdateNormalAndDepth() {
+  if (observations.empty() || reference_keyframe == nullptr) return;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const auto& [keyframe, index] : observations) {
+    const Eigen::Vector3d ray = position - keyframe->CameraCenter();
+    const double n = ray.norm();
+    if (n > 0) sum += ray / n;
+  }
+  normal = sum.normalized();
+  const int ref_index = IndexIn(reference_keyframe);
+  if (ref_index < 0) return;
+  const float distance = float((position - reference_keyframe->CameraCenter()).norm());
+  const ScalePyramid& scales = reference_keyframe->features.scales;
+  const int level = reference_keyframe->features.keypoints_undistorted[size_t(ref_index)].octave;
+  // The point stays scale-invariant between the distances at which it would appear at
+  // the finest and coarsest levels.
+  max_distance = distance * scales.scale_factors[size_t(level)];
+  min_distance = max_distance / scales.scale_factors[size_t(scales.num_levels - 1)];
+}
+
+void MapPoint::ComputeDistinctiveDescriptor() {
+  std::vector<const Descriptor*> descriptors;
+  descriptors.reserve(observations.size());
+  for (const auto& [keyframe, index] : observations) {
+    if (!keyframe->bad) descriptors.push_back(&keyframe->features.descriptors[size_t(index)]);
+  }
+  if (descriptors.empty()) return;
+  const size_t n = descriptors.size();
+  std::vector<int> distances(n * n, 0);
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = i + 1; j < n; ++j) distances[i * n + j] = distances[j * n + i] = HammingDistance(*descriptors[i], *descriptors[j]);
+  int best_median = 1 << 30;
+  size_t best = 0;
+  std::vector<int> row(n);
+  for (size_t i = 0; i < n; ++i) {
+    std::copy(distances.begin() + long(i * n), distances.begin() + long((i + 1) * n), row.begin());
+    std::nth_element(row.begin(), row.begin() + long((n - 1) / 2), row.end());
+    if (row[(n - 1) / 2] < best_median) {
+      best_median = row[(n - 1) / 2];
+      best = i;
+    }
+  }
+  descriptor = *descriptors[best];
+}
+
+int MapPoint::PredictScale(float distance, const ScalePyramid& scales) const {
+  return PredictScaleLevel(distance, max_distance, scales);
+}
+
+MapPoint* MapPoint::Resolve() {
+  MapPoint* p = this;
+  for (int guard = 0; p && p->bad && guard < 64; ++guard) p = p->replaced_by;
+  return (p && !p->bad) ? p : nullptr;
+}
+
+// ---------------------------------------------------------------------------- KeyFrame
+
+KeyFrame::KeyFrame(int64_t id_in, int64_t frame, double stamp, FrameFeatures feats, const Rigid3& pose)
+    : id(id_in), frame_id(frame), timestamp(stamp), features(std::move(feats)), cam_from_world(pose),
+      points(features.size(), nullptr) {}
+
+void KeyFrame::ErasePoint(MapPoint* point) {
+  const int index = point->IndexIn(this);
+  if (index >= 0 && points[size_t(index)] == point) points[size_t(index)] = nullptr;
+}
+
+std::vector<MapPoint*> KeyFrame::MapPoints() const {
+  std::vector<MapPoint*> out;
+  for (MapPoint* p : points)
+    if (p && !p->bad) out.push_back(p);
+  std::sort(out.begin(), out.end(), ById());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+int KeyFrame::TrackedPoints(int min_observations) const {
+  int n = 0;
+  for (MapPoint* p : points) {
+    if (p && !p->bad && (min_observations <= 0 || int(p->observations.size()) >= min_observations)) ++n;
+  }
+  return n;
+}
+
+void KeyFrame::AddConnection(KeyFrame* other, int weight) {
+  connections[other] = weight;
+  SortConnections();
+}
+
+void KeyFrame::EraseConnection(KeyFrame* other) {
+  if (connections.erase(other)) SortConnections();
+}
+
+void KeyFrame::SortConnections() {
+  std::vector<std::pair<int, KeyFrame*>> by_weight;
+  for (const auto& [kf, w] : connections) by_weight.emplace_back(w, kf);
+  std::stable_sort(by_weight.begin(), by_weight.end(),
+                   [](const auto& a, const auto& b) { return a.first > b.first; });
+  ordered_connections.clear();
+  ordered_weights.clear();
+  for (const auto& [w, kf] : by_weight) {
+    ordered_connections.push_back(kf);
+    ordered_weights.push_back(w);
+  }
+}
+
+void KeyFrame::UpdateConnections() {
+  std::map<KeyFrame*, int, ById> counter;
+  for (MapPoint* p : points) {
+    if (!p || p->bad) continue;
+    for (const auto& [kf, index] : p->observations) {
+      if (kf != this && !kf->bad) counter[kf]++;
+    }
+  }
+  if (counter.empty()) return;
+  // Edges need 15 shared points; keep the strongest neighbour in any case.
+  constexpr int kMinShared = 15;
+  KeyFrame* best = nullptr;
+  int best_weight = 0;
+  for (const auto& [kf, w] : counter) {
+    if (w > best_weight) {
+      best_weight = w;
+      best = kf;
+    }
+  }
+  for (auto& [kf, w] : connections) {
+    if (!counter.count(kf)) kf->EraseConnection(this);
+  }
+  connections.clear();
+  for (const auto& [kf, w] : counter) {
+    if (w >= kMinShared || kf == best) {
+      connections[kf] = w;
+      kf->AddConnection(this, w);
+    }
+  }
+  SortConnections();
+  if (parent == nullptr && id != 0 && best != nullptr) {
+    parent = best;
+    best->children.insert(this);
+  }
+}
+
+std::vector<KeyFrame*> KeyFrame::BestCovisibles(size_t n) const {
+  std::vector<KeyFrame*> out;
+  for (KeyFrame* kf : ordered_connections) {
+    if (out.size() >= n) break;
+    if (!kf->bad) out.push_back(kf);
+  }
+  return out;
+}
+
+int KeyFrame::Weight(KeyFrame* other) const {
+  auto it = connections.find(other);
+  return it == connections.end() ? 0 : it->second;
+}
+
+float KeyFrame::SceneMedianDepth() const {
+  std::vector<float> depths;
+  for (MapPoint* p : points) {
+    if (p && !p->bad) depths.push_back(float((cam_from_world * p->position).z()));
+  }
+  if (depths.empty()) return 1.0f;
+  std::nth_element(depths.begin(), depths.begin() + long(depths.size() / 2), depths.end());
+  return depths[depths.size() / 2];
+}
+
+// ---------------------------------------------------------------------------- Map
+
+KeyFrame* Map::AddKeyFrame(int64_t frame_id, double timestamp, FrameFeatures features, const Rigid3& cam_from_world) {
+  const int64_t id = int64_t(all_keyframes_.size());
+  all_keyframes_.push_back(std::make_unique<KeyFrame>(id, frame_id, timestamp, std::move(features), cam_from_world));
+  KeyFrame* kf = all_keyframes_.back().get();
+  keyframes_[id] = kf;
+  return kf;
+}
+
+MapPoint* Map::AddPoint(const Eigen::Vector3d& position_world, KeyFrame* reference, int64_t frame_id) {
+  all_points_.push_back(std::make_unique<MapPoint>(next_point_id_++, position_world, reference, frame_id));
+  MapPoint* p = all_points_.back().get();
+  points_[p->id] = p;
+  return p;
+}
+
+void Map::ErasePoint(MapPoint* point) {
+  if (point->bad) return;
+  point->bad = true;
+  for (const auto& [kf, index] : point->observations) {
+    if (index >= 0 && size_t(index) < kf->points.size() && kf->points[size_t(index)] == point)
+      kf->points[size_t(index)] = nullptr;
+  }
+  point->observations.clear();
+  points_.erase(point->id);
+}
+
+void Map::ReplacePoint(MapPoint* old_point, MapPoint* new_point) {
+  if (old_point == new_point || old_point->bad || new_point->bad) return;
+  const auto observations = old_point->observations;
+  old_point->observations.clear();
+  old_point->bad = true;
+  old_point->replaced_by = new_point;
+  for (const auto& [kf, index] : observations) {
+    if (new_point->IndexIn(kf) < 0) {
+      kf->points[size_t(index)] = new_point;
+      new_point->AddObservation(kf, index);
+    } else {
+      kf->points[size_t(index)] = nullptr;
+    }
+  }
+  new_point->found += old_point->found;
+  new_point->visible += old_point->visible;
+  new_point->ComputeDistinctiveDescriptor();
+  points_.erase(old_point->id);
+}
+
+void Map::EraseKeyFrame(KeyFrame* keyframe) {
+  if (keyframe->bad || keyframe->id == 0) return;
+  for (auto& [kf, w] : keyframe->connections) kf->EraseConnection(keyframe);
+  for (MapPoint* p : keyframe->points) {
+    if (p && !p->bad && p->EraseObservation(keyframe)) ErasePoint(p);
+  }
+  // Spanning tree repair: each child is re-attached to the candidate parent (the old
+  // parent or an already re-attached sibling) it shares most points with.
+  std::set<KeyFrame*, ById> parent_candidates;
+  if (keyframe->parent) parent_candidates.insert(keyframe->parent);
+  auto children = keyframe->children;
+  while (!children.empty()) {
+    KeyFrame* best_child = nullptr;
+    KeyFrame* best_parent = nullptr;
+    int best_weight = -1;
+    for (KeyFrame* child : children) {
+      if (child->bad) continue;
+      for (KeyFrame* candidate : parent_candidates) {
+        const int w = child->Weight(candidate);
+        if (w > best_weight) {
+          best_weight = w;
+          best_child = child;
+          best_parent = candidate;
+        }
+      }
+    }
+    if (best_child == nullptr || best_weight <= 0) break;
+    best_child->parent = best_parent;
+    best_parent->children.insert(best_child);
+    parent_candidates.insert(best_child);
+    children.erase(best_child);
+  }
+  if (keyframe->parent) keyframe->cam_from_parent = keyframe->cam_from_world * keyframe->parent->WorldFromCam();
+  for (KeyFrame* child : children) {
+    child->parent = keyframe->parent;
+    if (keyframe->parent) keyframe->parent->children.insert(child);
+  }
+  if (keyframe->parent) keyframe->parent->children.erase(keyframe);
+  keyframe->connections.clear();
+  keyframe->ordered_connections.clear();
+  keyframe->ordered_weights.clear();
+  keyframe->bad = true;
+  keyframes_.erase(keyframe->id);
+}
+
+std::vector<KeyFrame*> Map::KeyFrames() const {
+  std::vector<KeyFrame*> out;
+  out.reserve(keyframes_.size());
+  for (const auto& [id, kf] : keyframes_) out.push_back(kf);
+  return out;
+}
+
+std::vector<MapPoint*> Map::Points() const {
+  std::vector<MapPoint*> out;
+  out.reserve(points_.size());
+  for (const auto& [id, p] : points_) out.push_back(p);
+  return out;
+}
+
+KeyFrame* Map::FindKeyFrame(int64_t id) const {
+  auto it = keyframes_.find(id);
+  return it == keyframes_.end() ? nullptr : it->second;
+}
+
+MapPoint* Map::FindPoint(int64_t id) const {
+  auto it = points_.find(id);
+  return it == points_.end() ? nullptr : it->second;
+}
+
+MapData Map::ToData() const {
+  MapData data;
+  for (const auto& [id, kf] : keyframes_) {
+    KeyframeData k;
+    k.id = kf->id;
+    k.timestamp = kf->timestamp;
+    k.world_from_cam = kf->WorldFromCam();
+    k.rgb_path = kf->rgb_path;
+    k.depth_path = kf->depth_path;
+    k.descriptors = kf->features.descriptors;
+    k.keypoints.reserve(kf->features.size());
+    k.keypoint_point_ids.reserve(kf->features.size());
+    for (size_t i = 0; i < kf->features.size(); ++i) {
+      k.keypoints.push_back(kf->features.ToKeypointData(i));
+      MapPoint* p = kf->points[i];
+      k.keypoint_point_ids.push_back(p && !p->bad ? p->id : -1);
+    }
+    k.parent_id = kf->parent ? kf->parent->id : -1;
+    for (const auto& [other, w] : kf->connections) {
+      if (other->id > kf->id && !other->bad) data.covisibility.push_back({kf->id, other->id, w});
+    }
+    data.keyframes.push_back(std::move(k));
+  }
+  for (const auto& [id, p] : points_) {
+    MapPointData d;
+    d.id = p->id;
+    d.position = p->position;
+    d.color = p->color;
+    d.descriptor = p->descriptor;
+    d.normal = p->normal;
+    d.min_distance = p->min_distance;
+    d.max_distance = p->max_distance;
+    d.object_id = p->object_id;
+    for (const auto& [kf, index] : p->observations) d.observations.push_back({kf->id, index});
+    data.points.push_back(std::move(d));
+  }
+  return data;
+}
+
+}  // namespace voom

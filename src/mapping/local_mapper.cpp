@@ -1,0 +1,461 @@
+#include "voom/mapping/local_mapper.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <set>
+
+#include <Eigen/SVD>
+
+#include "voom/features/orb_matcher.h"
+#include "voom/mapping/local_ba.h"
+
+namespace voom {
+
+namespace {
+constexpr size_t kTriangulationNeighbours = 10;  // ORB-SLAM2 uses 10 for stereo / RGB-D
+constexpr size_t kFusionNeighbours = 10;
+constexpr size_t kFusionSecondNeighbours = 5;
+constexpr float kFuseRadius = 3.0f;
+}  // namespace
+
+LocalMapper::LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer, bool sequential)
+    : config_(config), pinhole_(config.camera.Undistorted()),
+      intrinsics_(ProjectionIntrinsics::From(config.camera, config.bf)), map_(map), timer_(timer),
+      sequential_(sequential) {
+  if (!sequential_) thread_ = std::thread([this] { Loop(); });
+}
+
+LocalMapper::~LocalMapper() { Finish(); }
+
+void LocalMapper::InsertKeyFrame(KeyFrame* keyframe) {
+  if (sequential_) {
+    ProcessKeyFrame(keyframe);
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    queue_.push_back(keyframe);
+    abort_ba_ = true;
+  }
+  queue_cv_.notify_one();
+}
+
+bool LocalMapper::Idle() const {
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  return queue_.empty() && !busy_;
+}
+
+size_t LocalMapper::QueueSize() const {
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  return queue_.size();
+}
+
+bool LocalMapper::HasQueued() const {
+  if (sequential_) return false;
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  return !queue_.empty();
+}
+
+void LocalMapper::Finish() {
+  if (!thread_.joinable()) return;
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    finish_requested_ = true;
+  }
+  queue_cv_.notify_one();
+  thread_.join();
+}
+
+void LocalMapper::Loop() {
+  for (;;) {
+    KeyFrame* keyframe = nullptr;
+    {
+      std::unique_lock<std::mutex> lock(queue_mutex_);
+      queue_cv_.wait(lock, [this] { return !queue_.empty() || finish_requested_; });
+      if (queue_.empty()) return;  // finish requested and drained
+      keyframe = queue_.front();
+      queue_.pop_front();
+      busy_ = true;
+      abort_ba_ = false;
+    }
+    ProcessKeyFrame(keyframe);
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    busy_ = false;
+  }
+}
+
+void LocalMapper::ProcessKeyFrame(KeyFrame* keyframe) {
+  const auto start = std::chrono::steady_clock::now();
+  {
+    std::lock_guard<std::mutex> lock(map_.mutex());
+    InsertIntoMap(keyframe);
+    CullRecentPoints(keyframe);
+    CreateNewPoints(keyframe);
+    if (!HasQueued()) FuseWithNeighbours(keyframe);
+  }
+  if (!HasQueued()) {
+    abort_ba_ = false;
+    LocalBundleAdjustment(keyframe);
+    if (after_bundle_adjustment) after_bundle_adjustment(keyframe);
+    std::lock_guard<std::mutex> lock(map_.mutex());
+    CullKeyFrames(keyframe);
+  }
+  timer_.Add("local_mapping", MillisecondsSince(start));
+}
+
+void LocalMapper::InsertIntoMap(KeyFrame* keyframe) {
+  if (keyframe->bad) return;
+  for (size_t i = 0; i < keyframe->points.size(); ++i) {
+    MapPoint* p = keyframe->points[i];
+    if (!p) continue;
+    if (p->bad) {
+      keyframe->points[i] = nullptr;
+      continue;
+    }
+    if (p->IndexIn(keyframe) < 0) {
+      p->AddObservation(keyframe, int(i));
+      p->UpdateNormalAndDepth();
+      p->ComputeDistinctiveDescriptor();
+    } else if (p->first_keyframe_id == keyframe->id) {
+      // Created from this keyframe's depth by the tracker: watch it for culling.
+      recent_points_.push_back(p);
+    }
+  }
+  keyframe->UpdateConnections();
+}
+
+void LocalMapper::CullRecentPoints(KeyFrame* keyframe) {
+  const int min_observations = 3;  // stereo / RGB-D
+  for (auto it = recent_points_.begin(); it != recent_points_.end();) {
+    MapPoint* p = *it;
+    const int64_t age = keyframe->id - p->first_keyframe_id;
+    if (p->bad) {
+      it = recent_points_.erase(it);
+    } else if (p->FoundRatio() < 0.25f) {
+      map_.ErasePoint(p);
+      it = recent_points_.erase(it);
+    } else if (age >= 2 && p->NumObservations() <= min_observations) {
+      map_.ErasePoint(p);
+      it = recent_points_.erase(it);
+    } else if (age >= 3) {
+      it = recent_points_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
+void LocalMapper::CreateNewPoints(KeyFrame* keyframe) {
+  const FrameFeatures& f1 = keyframe->features;
+  const Rigid3 cam1_from_world = keyframe->cam_from_world;
+  const Rigid3 world_from_cam1 = cam1_from_world.Inverse();
+  const Eigen::Vector3d center1 = world_from_cam1.translation();
+  const double baseline_min = config_.bf / config_.camera.fx;
+  const float scale_check = 1.5f * f1.scales.scale_factor;
+  std::vector<bool> available1(f1.size());
+  for (size_t i = 0; i < f1.size(); ++i) available1[i] = keyframe->points[i] == nullptr;
+  TriangulationSearchOptions search;
+  search.max_distance = config_.tracking.match_threshold_low;
+
+  for (KeyFrame* other : keyframe->BestCovisibles(kTriangulationNeighbours)) {
+    if (HasQueued()) return;
+    const Rigid3 cam2_from_world = other->cam_from_world;
+    const Eigen::Vector3d center2 = other->CameraCenter();
+    if ((center2 - center1).norm() < baseline_min) continue;
+    const FrameFeatures& f2 = other->features;
+    std::vector<bool> available2(f2.size());
+    for (size_t i = 0; i < f2.size(); ++i) available2[i] = other->points[i] == nullptr;
+    const Rigid3 cam2_from_cam1 = cam2_from_world * world_from_cam1;
+    const auto pairs = SearchForTriangulation(f1, f2, cam2_from_cam1, pinhole_, search, &available1, &available2);
+    const Rigid3 world_from_cam2 = cam2_from_world.Inverse();
+    for (const auto& [i1, i2] : pairs) {
+      if (!available1[size_t(i1)]) continue;
+      const cv::KeyPoint& k1 = f1.keypoints_undistorted[size_t(i1)];
+      const cv::KeyPoint& k2 = f2.keypoints_undistorted[size_t(i2)];
+      const bool stereo1 = f1.HasDepth(size_t(i1));
+      const bool stereo2 = f2.HasDepth(size_t(i2));
+      const Eigen::Vector3d ray1 =
+          world_from_cam1.rotation() * Eigen::Vector3d((k1.pt.x - pinhole_.cx) / pinhole_.fx, (k1.pt.y - pinhole_.cy) / pinhole_.fy, 1.0);
+      const Eigen::Vector3d ray2 =
+          world_from_cam2.rotation() * Eigen::Vector3d((k2.pt.x - pinhole_.cx) / pinhole_.fx, (k2.pt.y - pinhole_.cy) / pinhole_.fy, 1.0);
+      const double cos_rays = ray1.dot(ray2) / (ray1.norm() * ray2.norm());
+      const double cos_stereo1 = stereo1 ? std::cos(2 * std::atan2(baseline_min / 2, f1.depth[size_t(i1)])) : 2.0;
+      const double cos_stereo2 = stereo2 ? std::cos(2 * std::atan2(baseline_min / 2, f2.depth[size_t(i2)])) : 2.0;
+      const double cos_stereo = std::min(cos_stereo1, cos_stereo2);
+      Eigen::Vector3d x_world;
+      if (cos_rays < cos_stereo && cos_rays > 0 && (stereo1 || stereo2 || cos_rays < 0.9998)) {
+        // Linear triangulation (DLT) from the two projection matrices.
+        Eigen::Matrix4d A;
+        const Matrix34d P1 = cam1_from_world.Matrix34();
+        const Matrix34d P2 = cam2_from_world.Matrix34();
+        const double x1 = (k1.pt.x - pinhole_.cx) / pinhole_.fx, y1 = (k1.pt.y - pinhole_.cy) / pinhole_.fy;
+        const double x2 = (k2.pt.x - pinhole_.cx) / pinhole_.fx, y2 = (k2.pt.y - pinhole_.cy) / pinhole_.fy;
+        A.row(0) = x1 * P1.row(2) - P1.row(0);
+        A.row(1) = y1 * P1.row(2) - P1.row(1);
+        A.row(2) = x2 * P2.row(2) - P2.row(0);
+        A.row(3) = y2 * P2.row(2) - P2.row(1);
+        Eigen::JacobiSVD<Eigen::Matrix4d> svd(A, Eigen::ComputeFullV);
+        const Eigen::Vector4d h = svd.matrixV().col(3);
+        if (std::abs(h(3)) < 1e-12) continue;
+        x_world = h.head<3>() / h(3);
+      } else if (stereo1 && cos_stereo1 < cos_stereo2) {
+        x_world = world_from_cam1 * f1.UnprojectKeypoint(size_t(i1), pinhole_);
+      } else if (stereo2 && cos_stereo2 < cos_stereo1) {
+        x_world = world_from_cam2 * f2.UnprojectKeypoint(size_t(i2), pinhole_);
+      } else {
+        continue;
+      }
+      // Positive depth, reprojection error and scale consistency in both views.
+      auto consistent = [&](const Rigid3& cam_from_world, const FrameFeatures& f, int index) {
+        const Eigen::Vector3d pc = cam_from_world * x_world;
+        if (pc.z() <= 0) return false;
+        const cv::KeyPoint& kp = f.keypoints_undistorted[size_t(index)];
+        const double sigma2 = f.scales.level_sigma2[size_t(kp.octave)];
+        const double u = pinhole_.fx * pc.x() / pc.z() + pinhole_.cx;
+        const double v = pinhole_.fy * pc.y() / pc.z() + pinhole_.cy;
+        double e2 = (u - kp.pt.x) * (u - kp.pt.x) + (v - kp.pt.y) * (v - kp.pt.y);
+        if (f.HasDepth(size_t(index))) {
+          const double ur = u - config_.bf / pc.z();
+          e2 += (ur - f.u_right[size_t(index)]) * (ur - f.u_right[size_t(index)]);
+          return e2 <= config_.tracking.chi2_stereo * sigma2;
+        }
+        return e2 <= config_.tracking.chi2_mono * sigma2;
+      };
+      if (!consistent(cam1_from_world, f1, i1) || !consistent(cam2_from_world, f2, i2)) continue;
+      const double d1 = (x_world - center1).norm(), d2 = (x_world - center2).norm();
+      if (d1 == 0 || d2 == 0) continue;
+      const float ratio_distance = float(d2 / d1);
+      const float ratio_octave = f1.scales.scale_factors[size_t(k1.octave)] / f2.scales.scale_factors[size_t(k2.octave)];
+      if (ratio_distance * scale_check < ratio_octave || ratio_distance > ratio_octave * scale_check) continue;
+
+      MapPoint* point = map_.AddPoint(x_world, keyframe, keyframe->frame_id);
+      point->AddObservation(keyframe, i1);
+      point->AddObservation(other, i2);
+      keyframe->AddPoint(point, i1);
+      other->AddPoint(point, i2);
+      // Colour from the keyframe's stored colour of the nearest point would need the
+      // image; the tracker colours depth points, triangulated ones take a neighbour's.
+      for (MapPoint* q : keyframe->points) {
+        if (q && q != point && q->first_keyframe_id == keyframe->id) {
+          point->color = q->color;
+          break;
+        }
+      }
+      point->ComputeDistinctiveDescriptor();
+      point->UpdateNormalAndDepth();
+      available1[size_t(i1)] = false;
+      recent_points_.push_back(point);
+    }
+  }
+}
+
+int LocalMapper::Fuse(KeyFrame* keyframe, const std::vector<MapPoint*>& points, float radius) {
+  const FrameFeatures& f = keyframe->features;
+  const Rigid3 cam_from_world = keyframe->cam_from_world;
+  const Eigen::Vector3d center = keyframe->CameraCenter();
+  std::vector<int> window;
+  int fused = 0;
+  for (MapPoint* p : points) {
+    if (!p || p->bad || p->IndexIn(keyframe) >= 0) continue;
+    const Eigen::Vector3d pc = cam_from_world * p->position;
+    if (pc.z() <= 0) continue;
+    const float u = float(pinhole_.fx * pc.x() / pc.z() + pinhole_.cx);
+    const float v = float(pinhole_.fy * pc.y() / pc.z() + pinhole_.cy);
+    if (!f.bounds.Contains(u, v)) continue;
+    const float ur = float(u - config_.bf / pc.z());
+    const Eigen::Vector3d ray = p->position - center;
+    const float distance = float(ray.norm());
+    if (distance < p->MinDistanceInvariance() || distance > p->MaxDistanceInvariance()) continue;
+    if (ray.dot(p->normal) < 0.5 * distance) continue;
+    const int level = p->PredictScale(distance, f.scales);
+    const float r = radius * f.scales.scale_factors[size_t(level)];
+    f.FeaturesInArea(u, v, r, -1, -1, &window);
+    int best_distance = 256, best_index = -1;
+    for (int idx : window) {
+      const cv::KeyPoint& kp = f.keypoints_undistorted[size_t(idx)];
+      if (kp.octave < level - 1 || kp.octave > level) continue;
+      const double sigma2 = f.scales.level_sigma2[size_t(kp.octave)];
+      double e2 = (u - kp.pt.x) * (u - kp.pt.x) + (v - kp.pt.y) * (v - kp.pt.y);
+      double threshold = config_.tracking.chi2_mono;
+      if (f.HasDepth(size_t(idx))) {
+        e2 += (ur - f.u_right[size_t(idx)]) * (ur - f.u_right[size_t(idx)]);
+        threshold = config_.tracking.chi2_stereo;
+      }
+      if (e2 > threshold * sigma2) continue;
+      const int d = HammingDistance(p->descriptor, f.descriptors[size_t(idx)]);
+      if (d < best_distance) {
+        best_distance = d;
+        best_index = idx;
+      }
+    }
+    if (best_index < 0 || best_distance > config_.tracking.match_threshold_low) continue;
+    MapPoint* existing = keyframe->points[size_t(best_index)];
+    if (existing && !existing->bad) {
+      // Keep the better observed of the two.
+      if (existing->observations.size() > p->observations.size()) {
+        map_.ReplacePoint(p, existing);
+      } else {
+        map_.ReplacePoint(existing, p);
+      }
+    } else {
+      p->AddObservation(keyframe, best_index);
+      keyframe->AddPoint(p, best_index);
+    }
+    ++fused;
+  }
+  return fused;
+}
+
+void LocalMapper::FuseWithNeighbours(KeyFrame* keyframe) {
+  std::vector<KeyFrame*> targets;
+  for (KeyFrame* n : keyframe->BestCovisibles(kFusionNeighbours)) {
+    if (n->bad || n->fuse_target_for_keyframe == keyframe->id) continue;
+    targets.push_back(n);
+    n->fuse_target_for_keyframe = keyframe->id;
+  }
+  const size_t first = targets.size();
+  for (size_t k = 0; k < first; ++k) {
+    for (KeyFrame* n2 : targets[k]->BestCovisibles(kFusionSecondNeighbours)) {
+      if (n2->bad || n2->fuse_target_for_keyframe == keyframe->id || n2 == keyframe) continue;
+      targets.push_back(n2);
+      n2->fuse_target_for_keyframe = keyframe->id;
+    }
+  }
+  // Current points into the neighbours, then the neighbours' points into the current.
+  const std::vector<MapPoint*> own = keyframe->MapPoints();
+  for (KeyFrame* target : targets) Fuse(target, own, kFuseRadius);
+  std::vector<MapPoint*> candidates;
+  for (KeyFrame* target : targets) {
+    for (MapPoint* p : target->MapPoints()) {
+      if (p->fuse_candidate_for_keyframe == keyframe->id) continue;
+      p->fuse_candidate_for_keyframe = keyframe->id;
+      candidates.push_back(p);
+    }
+  }
+  Fuse(keyframe, candidates, kFuseRadius);
+  for (MapPoint* p : keyframe->MapPoints()) {
+    p->ComputeDistinctiveDescriptor();
+    p->UpdateNormalAndDepth();
+  }
+  keyframe->UpdateConnections();
+}
+
+void LocalMapper::LocalBundleAdjustment(KeyFrame* keyframe) {
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<KeyFrame*> local, fixed;
+  std::vector<MapPoint*> points;
+  std::vector<BaKeyframe> ba_keyframes;
+  std::vector<BaPoint> ba_points;
+  std::vector<BaObservation> ba_observations;
+  std::vector<std::pair<KeyFrame*, MapPoint*>> observation_of;
+  {
+    std::lock_guard<std::mutex> lock(map_.mutex());
+    if (keyframe->bad || map_.NumKeyFrames() < 3) return;
+    local.push_back(keyframe);
+    keyframe->ba_local_for_keyframe = keyframe->id;
+    for (KeyFrame* n : keyframe->ordered_connections) {
+      if (n->bad || n->ba_local_for_keyframe == keyframe->id) continue;
+      n->ba_local_for_keyframe = keyframe->id;
+      local.push_back(n);
+    }
+    if (extra_ba_keyframes) {
+      for (KeyFrame* n : extra_ba_keyframes(keyframe)) {
+        if (!n || n->bad || n->ba_local_for_keyframe == keyframe->id) continue;
+        n->ba_local_for_keyframe = keyframe->id;
+        local.push_back(n);
+      }
+    }
+    for (KeyFrame* kf : local) {
+      for (MapPoint* p : kf->MapPoints()) {
+        if (p->ba_local_for_keyframe == keyframe->id) continue;
+        p->ba_local_for_keyframe = keyframe->id;
+        points.push_back(p);
+      }
+    }
+    for (MapPoint* p : points) {
+      for (const auto& [kf, index] : p->observations) {
+        if (kf->bad || kf->ba_local_for_keyframe == keyframe->id || kf->ba_fixed_for_keyframe == keyframe->id) continue;
+        kf->ba_fixed_for_keyframe = keyframe->id;
+        fixed.push_back(kf);
+      }
+    }
+    std::map<const KeyFrame*, int> keyframe_index;
+    for (KeyFrame* kf : local) {
+      keyframe_index[kf] = int(ba_keyframes.size());
+      // The first keyframe anchors the map.
+      ba_keyframes.push_back({kf->id, kf->cam_from_world, kf->id == 0});
+    }
+    for (KeyFrame* kf : fixed) {
+      keyframe_index[kf] = int(ba_keyframes.size());
+      ba_keyframes.push_back({kf->id, kf->cam_from_world, true});
+    }
+    for (size_t pi = 0; pi < points.size(); ++pi) {
+      MapPoint* p = points[pi];
+      ba_points.push_back({p->id, p->position});
+      for (const auto& [kf, index] : p->observations) {
+        auto it = keyframe_index.find(kf);
+        if (it == keyframe_index.end()) continue;
+        const FrameFeatures& f = kf->features;
+        const cv::KeyPoint& kp = f.keypoints_undistorted[size_t(index)];
+        BaObservation o;
+        o.keyframe_index = it->second;
+        o.point_index = int(pi);
+        o.pixel = {kp.pt.x, kp.pt.y};
+        o.u_right = f.HasDepth(size_t(index)) && f.u_right[size_t(index)] >= 0 ? f.u_right[size_t(index)] : -1.0;
+        o.inv_sigma2 = f.scales.inv_level_sigma2[size_t(kp.octave)];
+        ba_observations.push_back(o);
+        observation_of.emplace_back(kf, p);
+      }
+    }
+  }
+  LocalBaOptions options = LocalBaOptions::FromConfig(config_.mapping, config_.tracking);
+  options.stop_requested = &abort_ba_;
+  const LocalBaResult result = RunLocalBundleAdjustment(ba_keyframes, ba_points, ba_observations, intrinsics_, options);
+  if (!result.ran) return;
+  std::lock_guard<std::mutex> lock(map_.mutex());
+  for (int o : result.outlier_observations) {
+    auto [kf, p] = observation_of[size_t(o)];
+    if (p->bad || kf->bad) continue;
+    kf->ErasePoint(p);
+    if (p->EraseObservation(kf)) map_.ErasePoint(p);
+  }
+  for (size_t k = 0; k < local.size(); ++k) {
+    if (!local[k]->bad && !ba_keyframes[k].fixed) local[k]->cam_from_world = ba_keyframes[k].cam_from_world;
+  }
+  for (size_t pi = 0; pi < points.size(); ++pi) {
+    if (points[pi]->bad) continue;
+    points[pi]->position = ba_points[pi].point_world;
+    points[pi]->UpdateNormalAndDepth();
+  }
+  ++num_ba_;
+  timer_.Add("local_ba", MillisecondsSince(start));
+}
+
+void LocalMapper::CullKeyFrames(KeyFrame* keyframe) {
+  // A keyframe is redundant when 90% of its close points are seen by at least three
+  // other keyframes at the same or a finer scale.
+  const double redundancy = config_.mapping.keyframe_redundancy;
+  for (KeyFrame* kf : keyframe->BestCovisibles(keyframe->ordered_connections.size())) {
+    if (kf->id == 0 || kf->bad || kf == keyframe) continue;
+    int considered = 0, redundant = 0;
+    const FrameFeatures& f = kf->features;
+    for (size_t i = 0; i < kf->points.size(); ++i) {
+      MapPoint* p = kf->points[i];
+      if (!p || p->bad) continue;
+      if (!f.IsClose(i)) continue;
+      ++considered;
+      if (p->observations.size() <= 3) continue;
+      const int level = f.keypoints_undistorted[i].octave;
+      int seen = 0;
+      for (const auto& [other, index] : p->observations) {
+        if (other == kf || other->bad) continue;
+        if (other->features.keypoints_undistorted[size_t(index)].octave <= level + 1 && ++seen >= 3) break;
+      }
+      if (seen >= 3) ++redundant;
+    }
+    if (considered > 0 && redundant > redundancy * considered) map_.EraseKeyFrame(kf);
+  }
+}
+
+}  // namespace voom

@@ -1,0 +1,626 @@
+#include "voom/tracking/tracker.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <opencv2/calib3d.hpp>
+#include <spdlog/spdlog.h>
+
+#include "voom/features/orb_matcher.h"
+
+namespace voom {
+
+namespace {
+constexpr int kMinInitialDepthPoints = 500;  // ORB-SLAM2 stereo/RGB-D initialisation
+constexpr float kFrameToFrameRadius = 7.0f;  // ORB-SLAM2 th for stereo/RGB-D
+constexpr float kLocalMapRadius = 3.0f;      // th for RGB-D local map search
+constexpr int kMinFrameToFrameMatches = 20;
+constexpr int kMinPoseMatches = 10;
+}  // namespace
+
+Tracker::Tracker(const SystemConfig& config, Map& map, StageTimer& timer)
+    : config_(config), camera_(config.camera), pinhole_(config.camera.Undistorted()),
+      intrinsics_(ProjectionIntrinsics::From(config.camera, config.bf)),
+      pose_options_(PoseOptimizerOptions::FromTracking(config.tracking)), map_(map), timer_(timer),
+      extractor_(config.camera, config) {}
+
+std::array<uint8_t, 3> Tracker::ColorAt(const Frame& frame, size_t i) const {
+  const cv::KeyPoint& kp = frame.features.keypoints[i];
+  const int x = std::clamp(int(std::lround(kp.pt.x)), 0, frame.color.cols - 1);
+  const int y = std::clamp(int(std::lround(kp.pt.y)), 0, frame.color.rows - 1);
+  const cv::Vec3b bgr = frame.color.at<cv::Vec3b>(y, x);
+  return {bgr[2], bgr[1], bgr[0]};
+}
+
+TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::Mat& depth,
+                             const std::string& rgb_path, const std::string& depth_path) {
+  auto start = std::chrono::steady_clock::now();
+  Frame frame;
+  frame.id = next_frame_id_++;
+  frame.timestamp = timestamp;
+  frame.color = color;
+  frame.depth = depth;
+  frame.features = extractor_.Extract(ToGray(color, false), depth);
+  frame.ResetMatches();
+  const double extraction_ms = MillisecondsSince(start);
+  timer_.Add("extraction", extraction_ms);
+
+  auto track_start = std::chrono::steady_clock::now();
+  created_keyframe_ = nullptr;
+  just_relocalised_ = false;
+  std::unique_lock<std::mutex> lock(map_.mutex());
+  bool ok = false;
+  if (state_ == TrackingState::kNotInitialised) {
+    ok = Initialise(frame);
+    if (ok) {
+      state_ = TrackingState::kOk;
+      created_keyframe_ = last_keyframe_;
+      created_keyframe_->rgb_path = rgb_path;
+      created_keyframe_->depth_path = depth_path;
+    }
+  } else {
+    if (state_ == TrackingState::kOk) {
+      if (velocity_valid_ && frame.id > last_relocalisation_frame_id_ + 2) {
+        ok = TrackWithMotionModel(frame);
+        if (!ok) ok = TrackReferenceKeyFrame(frame);
+      } else {
+        ok = TrackReferenceKeyFrame(frame);
+      }
+    } else {
+      ok = Relocalise(frame);
+      if (ok) {
+        just_relocalised_ = true;
+        ++num_relocalisations_;
+        last_relocalisation_frame_id_ = frame.id;
+      }
+    }
+    frame.reference_keyframe = reference_keyframe_;
+    if (ok) ok = TrackLocalMap(frame);
+    state_ = ok ? TrackingState::kOk : TrackingState::kLost;
+    if (ok) {
+      if (last_frame_.has_pose) {
+        velocity_ = frame.cam_from_world * last_frame_.cam_from_world.Inverse();
+        velocity_valid_ = true;
+      }
+      for (size_t i = 0; i < frame.points.size(); ++i) {
+        if (frame.points[i] && frame.outliers[i]) {
+          frame.points[i] = nullptr;
+          frame.outliers[i] = false;
+        }
+      }
+      if (NeedNewKeyFrame(frame)) {
+        CreateNewKeyFrame(frame);
+        created_keyframe_->rgb_path = rgb_path;
+        created_keyframe_->depth_path = depth_path;
+      }
+    } else {
+      velocity_valid_ = false;
+      frame.has_pose = false;
+    }
+  }
+  if (ok && frame.has_pose) {
+    KeyFrame* reference = frame.reference_keyframe ? frame.reference_keyframe : reference_keyframe_;
+    records_.push_back({timestamp, reference, frame.cam_from_world * reference->WorldFromCam()});
+  }
+  if (created_keyframe_ && object_guide_) object_guide_->OnKeyFrame(created_keyframe_, frame);
+  lock.unlock();
+  timer_.Add("tracking", MillisecondsSince(track_start));
+  timer_.Add("frame", MillisecondsSince(start));
+  if (created_keyframe_ && sink_) sink_->InsertKeyFrame(created_keyframe_);
+  // The last frame keeps no images: only its features, pose and matches are reused.
+  frame.color.release();
+  frame.depth.release();
+  last_frame_ = std::move(frame);
+  return state_;
+}
+
+bool Tracker::Initialise(Frame& frame) {
+  int with_depth = 0;
+  for (size_t i = 0; i < frame.features.size(); ++i) with_depth += frame.features.HasDepth(i) ? 1 : 0;
+  if (with_depth < kMinInitialDepthPoints) return false;
+  frame.cam_from_world = Rigid3::Identity();
+  frame.has_pose = true;
+  KeyFrame* keyframe = map_.AddKeyFrame(frame.id, frame.timestamp, frame.features, frame.cam_from_world);
+  CreatePointsFromDepth(keyframe, frame, true);
+  reference_keyframe_ = last_keyframe_ = keyframe;
+  last_keyframe_frame_id_ = frame.id;
+  frame.reference_keyframe = keyframe;
+  local_keyframes_ = {keyframe};
+  spdlog::info("map initialised with {} points", map_.NumPoints());
+  return true;
+}
+
+void Tracker::CreatePointsFromDepth(KeyFrame* keyframe, Frame& frame, bool initial) {
+  const FrameFeatures& f = keyframe->features;
+  const Rigid3 world_from_cam = keyframe->WorldFromCam();
+  std::vector<std::pair<float, size_t>> by_depth;
+  for (size_t i = 0; i < f.size(); ++i) {
+    if (f.HasDepth(i)) by_depth.emplace_back(f.depth[i], i);
+  }
+  std::sort(by_depth.begin(), by_depth.end());
+  int created_or_kept = 0;
+  for (const auto& [z, i] : by_depth) {
+    MapPoint* existing = frame.points[i];
+    const bool usable = existing && !existing->bad && !existing->observations.empty();
+    if (!usable) {
+      MapPoint* point = map_.AddPoint(world_from_cam * f.UnprojectKeypoint(i, pinhole_), keyframe, frame.id);
+      point->color = ColorAt(frame, i);
+      point->AddObservation(keyframe, int(i));
+      keyframe->AddPoint(point, int(i));
+      point->ComputeDistinctiveDescriptor();
+      point->UpdateNormalAndDepth();
+      frame.points[i] = point;
+      frame.outliers[i] = false;
+    }
+    ++created_or_kept;
+    // All points in the first keyframe; later the close ones, at least the 100 nearest.
+    if (!initial && z > f.close_depth && created_or_kept > 100) break;
+  }
+}
+
+int Tracker::OptimizeFramePose(Frame& frame) {
+  std::vector<PoseObservation> observations;
+  std::vector<size_t> index;
+  const FrameFeatures& f = frame.features;
+  for (size_t i = 0; i < frame.points.size(); ++i) {
+    MapPoint* p = frame.points[i];
+    if (!p) continue;
+    PoseObservation o;
+    o.point_world = p->position;
+    o.pixel = {f.keypoints_undistorted[i].pt.x, f.keypoints_undistorted[i].pt.y};
+    o.u_right = f.HasDepth(i) ? f.u_right[i] : -1.0;
+    if (f.HasDepth(i) && o.u_right < 0) o.u_right = -1.0;  // off-image right coordinate: mono
+    o.inv_sigma2 = f.scales.inv_level_sigma2[size_t(f.keypoints_undistorted[i].octave)];
+    observations.push_back(o);
+    index.push_back(i);
+  }
+  const auto result = OptimizePose(frame.cam_from_world, intrinsics_, observations, pose_options_);
+  if (result.optimized) frame.cam_from_world = result.cam_from_world;
+  frame.has_pose = true;
+  for (size_t k = 0; k < index.size(); ++k) frame.outliers[index[k]] = observations[k].outlier;
+  return result.num_inliers;
+}
+
+int Tracker::DiscardOutliers(Frame& frame) {
+  int in_map = 0;
+  for (size_t i = 0; i < frame.points.size(); ++i) {
+    MapPoint* p = frame.points[i];
+    if (!p) continue;
+    if (frame.outliers[i]) {
+      frame.points[i] = nullptr;
+      frame.outliers[i] = false;
+      p->track_in_view = false;
+      p->last_frame_seen = frame.id;
+    } else if (!p->observations.empty()) {
+      ++in_map;
+    }
+  }
+  return in_map;
+}
+
+int Tracker::SearchLastFrameByProjection(Frame& frame, float radius) {
+  const Frame& last = last_frame_;
+  const Rigid3& cam_from_world = frame.cam_from_world;
+  // Forward / backward motion narrows the searched levels (ORB-SLAM2).
+  const Eigen::Vector3d last_in_current = (cam_from_world * last.cam_from_world.Inverse()).translation();
+  const double baseline = config_.bf / config_.camera.fx;
+  const bool forward = last_in_current.z() > baseline;
+  const bool backward = -last_in_current.z() > baseline;
+  std::vector<ProjectionCandidate> candidates;
+  std::vector<MapPoint*> sources;
+  for (size_t i = 0; i < last.points.size(); ++i) {
+    MapPoint* p = last.points[i];
+    if (!p || last.outliers[i] || p->bad) continue;
+    const Eigen::Vector3d pc = cam_from_world * p->position;
+    if (pc.z() <= 0) continue;
+    ProjectionCandidate c;
+    c.u = float(pinhole_.fx * pc.x() / pc.z() + pinhole_.cx);
+    c.v = float(pinhole_.fy * pc.y() / pc.z() + pinhole_.cy);
+    if (!frame.features.bounds.Contains(c.u, c.v)) continue;
+    const int last_level = last.features.keypoints_undistorted[i].octave;
+    c.has_right = true;
+    c.u_right = float(c.u - config_.bf / pc.z());
+    c.level = last_level;
+    c.radius_factor = radius;
+    if (forward) {
+      c.min_level = last_level;
+    } else if (backward) {
+      c.max_level = last_level;
+    } else {
+      c.min_level = std::max(0, last_level - 1);
+      c.max_level = last_level + 1;
+    }
+    c.angle = last.features.keypoints_undistorted[i].angle;
+    c.descriptor = p->descriptor;
+    candidates.push_back(c);
+    sources.push_back(p);
+  }
+  const auto options = ProjectionSearchOptions::FrameToFrame(config_.tracking);
+  std::vector<bool> taken(frame.features.size(), false);
+  for (size_t i = 0; i < frame.points.size(); ++i) taken[i] = frame.points[i] != nullptr;
+  const auto matches = SearchByProjection(frame.features, candidates, options, &taken);
+  int n = 0;
+  for (size_t k = 0; k < matches.size(); ++k) {
+    if (matches[k] < 0) continue;
+    frame.points[size_t(matches[k])] = sources[k];
+    ++n;
+  }
+  return n;
+}
+
+bool Tracker::TrackWithMotionModel(Frame& frame) {
+  frame.cam_from_world = velocity_ * last_frame_.cam_from_world;
+  frame.has_pose = true;
+  frame.ResetMatches();
+  int matches = SearchLastFrameByProjection(frame, kFrameToFrameRadius);
+  if (matches < kMinFrameToFrameMatches) {
+    frame.ResetMatches();
+    matches = SearchLastFrameByProjection(frame, 2 * kFrameToFrameRadius);
+  }
+  AddObjectGuidedMatches(frame);
+  if (frame.NumMatches() < kMinFrameToFrameMatches) return false;
+  OptimizeFramePose(frame);
+  return DiscardOutliers(frame) >= kMinPoseMatches;
+}
+
+bool Tracker::TrackReferenceKeyFrame(Frame& frame) {
+  KeyFrame* reference = reference_keyframe_;
+  frame.ResetMatches();
+  std::vector<bool> train_mask(reference->features.size(), false);
+  for (size_t i = 0; i < reference->points.size(); ++i) {
+    train_mask[i] = reference->points[i] && !reference->points[i]->bad;
+  }
+  DescriptorSearchOptions options;
+  options.max_distance = config_.tracking.match_threshold_low;
+  options.ratio = 0.7f;
+  const auto matches = SearchByDescriptor(frame.features, reference->features, options, nullptr, &train_mask);
+  int n = 0;
+  for (size_t i = 0; i < matches.size(); ++i) {
+    if (matches[i] < 0) continue;
+    frame.points[i] = reference->points[size_t(matches[i])];
+    ++n;
+  }
+  frame.cam_from_world = last_frame_.has_pose ? last_frame_.cam_from_world : reference->cam_from_world;
+  frame.has_pose = true;
+  AddObjectGuidedMatches(frame);
+  if (frame.NumMatches() < 15) return false;
+  OptimizeFramePose(frame);
+  return DiscardOutliers(frame) >= kMinPoseMatches;
+}
+
+void Tracker::AddObjectGuidedMatches(Frame& frame) {
+  if (!object_guide_) return;
+  const auto sets = object_guide_->CandidatesFor(frame);
+  std::vector<Descriptor> query, train;
+  for (const auto& set : sets) {
+    std::vector<int> free_keypoints;
+    for (int i : set.keypoint_indices)
+      if (!frame.points[size_t(i)]) free_keypoints.push_back(i);
+    std::vector<MapPoint*> candidates;
+    for (MapPoint* p : set.points)
+      if (p && !p->bad && p->last_frame_seen != frame.id) candidates.push_back(p);
+    if (free_keypoints.empty() || candidates.empty()) continue;
+    query.clear();
+    train.clear();
+    for (int i : free_keypoints) query.push_back(frame.features.descriptors[size_t(i)]);
+    for (MapPoint* p : candidates) train.push_back(p->descriptor);
+    DescriptorSearchOptions options;
+    options.max_distance = config_.tracking.match_threshold_low;
+    options.ratio = 0.8f;
+    options.check_orientation = false;
+    const auto matches = SearchByDescriptor(query, {}, train, {}, options);
+    for (size_t k = 0; k < matches.size(); ++k) {
+      if (matches[k] < 0) continue;
+      MapPoint* p = candidates[size_t(matches[k])];
+      // Accept only matches consistent with the predicted pose (generous window), so a
+      // wrong descriptor match inside the box cannot pull the pose away.
+      const Eigen::Vector3d pc = frame.cam_from_world * p->position;
+      if (pc.z() <= 0) continue;
+      const cv::Point2f& kp = frame.features.keypoints_undistorted[size_t(free_keypoints[k])].pt;
+      const double du = pinhole_.fx * pc.x() / pc.z() + pinhole_.cx - kp.x;
+      const double dv = pinhole_.fy * pc.y() / pc.z() + pinhole_.cy - kp.y;
+      if (du * du + dv * dv > 40.0 * 40.0) continue;
+      frame.points[size_t(free_keypoints[k])] = p;
+      p->last_frame_seen = frame.id;
+    }
+  }
+}
+
+bool Tracker::IsInFrustum(MapPoint* point, const Frame& frame, float min_view_cos) const {
+  point->track_in_view = false;
+  const Eigen::Vector3d pc = frame.cam_from_world * point->position;
+  if (pc.z() <= 0) return false;
+  const float u = float(pinhole_.fx * pc.x() / pc.z() + pinhole_.cx);
+  const float v = float(pinhole_.fy * pc.y() / pc.z() + pinhole_.cy);
+  if (!frame.features.bounds.Contains(u, v)) return false;
+  const Eigen::Vector3d center = frame.cam_from_world.Inverse().translation();
+  const Eigen::Vector3d ray = point->position - center;
+  const float distance = float(ray.norm());
+  if (distance < point->MinDistanceInvariance() || distance > point->MaxDistanceInvariance()) return false;
+  const float view_cos = float(ray.dot(point->normal) / distance);
+  if (view_cos < min_view_cos) return false;
+  point->track_in_view = true;
+  point->track_u = u;
+  point->track_v = v;
+  point->track_u_right = float(u - config_.bf / pc.z());
+  point->track_level = point->PredictScale(distance, frame.features.scales);
+  point->track_view_cos = view_cos;
+  return true;
+}
+
+void Tracker::UpdateLocalMap(Frame& frame) {
+  // Local keyframes: those sharing points with the frame, their best covisibles, children
+  // and parents (ORB-SLAM2 UpdateLocalKeyFrames).
+  std::map<KeyFrame*, int, ById> votes;
+  for (size_t i = 0; i < frame.points.size(); ++i) {
+    MapPoint* p = frame.points[i];
+    if (!p) continue;
+    if (p->bad) {
+      frame.points[i] = nullptr;
+      continue;
+    }
+    for (const auto& [kf, index] : p->observations) votes[kf]++;
+  }
+  if (votes.empty()) return;
+  local_keyframes_.clear();
+  KeyFrame* best = nullptr;
+  int best_votes = 0;
+  for (const auto& [kf, n] : votes) {
+    if (kf->bad) continue;
+    if (n > best_votes) {
+      best_votes = n;
+      best = kf;
+    }
+    local_keyframes_.push_back(kf);
+    kf->track_reference_for_frame = frame.id;
+  }
+  const size_t direct = local_keyframes_.size();
+  for (size_t k = 0; k < direct && local_keyframes_.size() < 80; ++k) {
+    KeyFrame* kf = local_keyframes_[k];
+    for (KeyFrame* n : kf->BestCovisibles(10)) {
+      if (!n->bad && n->track_reference_for_frame != frame.id) {
+        local_keyframes_.push_back(n);
+        n->track_reference_for_frame = frame.id;
+        break;
+      }
+    }
+    for (KeyFrame* child : kf->children) {
+      if (!child->bad && child->track_reference_for_frame != frame.id) {
+        local_keyframes_.push_back(child);
+        child->track_reference_for_frame = frame.id;
+        break;
+      }
+    }
+    KeyFrame* parent = kf->parent;
+    if (parent && !parent->bad && parent->track_reference_for_frame != frame.id) {
+      local_keyframes_.push_back(parent);
+      parent->track_reference_for_frame = frame.id;
+    }
+  }
+  if (best) {
+    reference_keyframe_ = best;
+    frame.reference_keyframe = best;
+  }
+  local_points_.clear();
+  for (KeyFrame* kf : local_keyframes_) {
+    for (MapPoint* p : kf->points) {
+      if (!p || p->bad || p->track_reference_for_frame == frame.id) continue;
+      local_points_.push_back(p);
+      p->track_reference_for_frame = frame.id;
+    }
+  }
+}
+
+int Tracker::SearchLocalPoints(Frame& frame) {
+  for (size_t i = 0; i < frame.points.size(); ++i) {
+    MapPoint* p = frame.points[i];
+    if (!p) continue;
+    p->visible++;
+    p->last_frame_seen = frame.id;
+    p->track_in_view = false;
+  }
+  std::vector<ProjectionCandidate> candidates;
+  std::vector<MapPoint*> sources;
+  for (MapPoint* p : local_points_) {
+    if (p->last_frame_seen == frame.id || p->bad) continue;
+    if (!IsInFrustum(p, frame, 0.5f)) continue;
+    p->visible++;
+    ProjectionCandidate c;
+    c.u = p->track_u;
+    c.v = p->track_v;
+    c.has_right = true;
+    c.u_right = p->track_u_right;
+    c.level = p->track_level;
+    c.min_level = p->track_level - 1;
+    c.max_level = p->track_level;
+    const float th = (frame.id < last_relocalisation_frame_id_ + 2) ? 5.0f : kLocalMapRadius;
+    c.radius_factor = th * RadiusByViewingCos(p->track_view_cos);
+    c.descriptor = p->descriptor;
+    candidates.push_back(c);
+    sources.push_back(p);
+  }
+  if (candidates.empty()) return 0;
+  const auto options = ProjectionSearchOptions::LocalMap(config_.tracking);
+  std::vector<bool> taken(frame.features.size(), false);
+  for (size_t i = 0; i < frame.points.size(); ++i) taken[i] = frame.points[i] != nullptr;
+  const auto matches = SearchByProjection(frame.features, candidates, options, &taken);
+  int n = 0;
+  for (size_t k = 0; k < matches.size(); ++k) {
+    if (matches[k] < 0) continue;
+    frame.points[size_t(matches[k])] = sources[k];
+    frame.outliers[size_t(matches[k])] = false;
+    ++n;
+  }
+  return n;
+}
+
+bool Tracker::TrackLocalMap(Frame& frame) {
+  UpdateLocalMap(frame);
+  SearchLocalPoints(frame);
+  OptimizeFramePose(frame);
+  matches_inliers_ = 0;
+  for (size_t i = 0; i < frame.points.size(); ++i) {
+    MapPoint* p = frame.points[i];
+    if (!p) continue;
+    if (!frame.outliers[i]) {
+      p->found++;
+      if (!p->observations.empty()) ++matches_inliers_;
+    }
+  }
+  const int required = (frame.id < last_relocalisation_frame_id_ + config_.MaxFramesBetweenKeyframes()) ? 50
+                                                                                                        : config_.tracking.min_tracked_points;
+  return matches_inliers_ >= required;
+}
+
+bool Tracker::NeedNewKeyFrame(const Frame& frame) const {
+  const int max_frames = config_.MaxFramesBetweenKeyframes();
+  const size_t num_keyframes = map_.NumKeyFrames();
+  if (frame.id < last_relocalisation_frame_id_ + max_frames && num_keyframes > size_t(max_frames)) return false;
+  const int min_observations = num_keyframes <= 2 ? 2 : 3;
+  const int reference_matches = reference_keyframe_ ? reference_keyframe_->TrackedPoints(min_observations) : 0;
+  const bool idle = sink_ ? sink_->Idle() : true;
+  int tracked_close = 0, untracked_close = 0;
+  for (size_t i = 0; i < frame.features.size(); ++i) {
+    if (!frame.features.IsClose(i)) continue;
+    if (frame.points[i] && !frame.outliers[i]) {
+      ++tracked_close;
+    } else {
+      ++untracked_close;
+    }
+  }
+  const bool need_close = tracked_close < 100 && untracked_close > 70;
+  const double ratio = num_keyframes < 2 ? 0.4 : 0.75;
+  const bool timeout = frame.id >= last_keyframe_frame_id_ + max_frames;
+  const bool idle_ok = idle;  // minimum frames between keyframes is 0 for RGB-D
+  const bool weak = matches_inliers_ < reference_matches * 0.25 || need_close;
+  const bool enough_new = (matches_inliers_ < reference_matches * ratio || need_close) && matches_inliers_ > 15;
+  if (!((timeout || idle_ok || weak) && enough_new)) return false;
+  if (idle) return true;
+  if (sink_) sink_->InterruptBundleAdjustment();
+  return sink_ == nullptr || sink_->QueueSize() < 3;
+}
+
+void Tracker::CreateNewKeyFrame(Frame& frame) {
+  KeyFrame* keyframe = map_.AddKeyFrame(frame.id, frame.timestamp, frame.features, frame.cam_from_world);
+  // The keyframe takes over the frame's matches; local mapping adds the observations.
+  for (size_t i = 0; i < frame.points.size(); ++i) {
+    MapPoint* p = frame.points[i];
+    if (p && !p->bad && !frame.outliers[i]) keyframe->points[i] = p;
+  }
+  CreatePointsFromDepth(keyframe, frame, false);
+  reference_keyframe_ = last_keyframe_ = keyframe;
+  frame.reference_keyframe = keyframe;
+  last_keyframe_frame_id_ = frame.id;
+  created_keyframe_ = keyframe;
+}
+
+bool Tracker::Relocalise(Frame& frame) {
+  // Candidates: every keyframe, most recent first (no bag-of-words vocabulary). Each is
+  // matched by descriptor, a PnP RANSAC pose is refined by pose optimisation and then by
+  // a projection search of the candidate's points.
+  std::vector<KeyFrame*> keyframes = map_.KeyFrames();
+  std::reverse(keyframes.begin(), keyframes.end());
+  if (keyframes.size() > 60) keyframes.resize(60);
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << pinhole_.fx, 0, pinhole_.cx, 0, pinhole_.fy, pinhole_.cy, 0, 0, 1);
+  DescriptorSearchOptions options;
+  options.max_distance = config_.tracking.match_threshold_low;
+  options.ratio = 0.75f;
+  for (KeyFrame* keyframe : keyframes) {
+    std::vector<bool> train_mask(keyframe->features.size(), false);
+    for (size_t i = 0; i < keyframe->points.size(); ++i)
+      train_mask[i] = keyframe->points[i] && !keyframe->points[i]->bad;
+    const auto matches = SearchByDescriptor(frame.features, keyframe->features, options, nullptr, &train_mask);
+    std::vector<cv::Point3f> object_points;
+    std::vector<cv::Point2f> image_points;
+    std::vector<size_t> keypoint_of;
+    for (size_t i = 0; i < matches.size(); ++i) {
+      if (matches[i] < 0) continue;
+      const Eigen::Vector3d& x = keyframe->points[size_t(matches[i])]->position;
+      object_points.emplace_back(float(x.x()), float(x.y()), float(x.z()));
+      image_points.push_back(frame.features.keypoints_undistorted[i].pt);
+      keypoint_of.push_back(i);
+    }
+    if (object_points.size() < 15) continue;
+    cv::Mat rvec, tvec;
+    std::vector<int> inliers;
+    bool solved = false;
+    try {
+      solved = cv::solvePnPRansac(object_points, image_points, K, cv::noArray(), rvec, tvec, false, 300, 4.0f, 0.99,
+                                  inliers, cv::SOLVEPNP_EPNP);
+    } catch (const cv::Exception&) {
+      solved = false;
+    }
+    if (!solved || inliers.size() < 10) continue;
+    cv::Mat R;
+    cv::Rodrigues(rvec, R);
+    Eigen::Matrix3d rotation;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) rotation(r, c) = R.at<double>(r, c);
+    frame.cam_from_world = Rigid3(rotation, Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)));
+    frame.has_pose = true;
+    frame.ResetMatches();
+    for (int k : inliers) frame.points[keypoint_of[size_t(k)]] = keyframe->points[size_t(matches[keypoint_of[size_t(k)]])];
+    OptimizeFramePose(frame);
+    int good = DiscardOutliers(frame);
+    if (good < 10) continue;
+    // Widen with the candidate's points by projection.
+    std::vector<ProjectionCandidate> candidates;
+    std::vector<MapPoint*> sources;
+    for (MapPoint* p : keyframe->MapPoints()) {
+      bool already = false;
+      for (MapPoint* q : frame.points) already = already || q == p;
+      if (already) continue;
+      const Eigen::Vector3d pc = frame.cam_from_world * p->position;
+      if (pc.z() <= 0) continue;
+      ProjectionCandidate c;
+      c.u = float(pinhole_.fx * pc.x() / pc.z() + pinhole_.cx);
+      c.v = float(pinhole_.fy * pc.y() / pc.z() + pinhole_.cy);
+      if (!frame.features.bounds.Contains(c.u, c.v)) continue;
+      c.level = p->PredictScale(float((p->position - frame.cam_from_world.Inverse().translation()).norm()),
+                                frame.features.scales);
+      c.radius_factor = 10.0f;
+      c.descriptor = p->descriptor;
+      candidates.push_back(c);
+      sources.push_back(p);
+    }
+    ProjectionSearchOptions search;
+    search.max_distance = config_.tracking.match_threshold_high;
+    search.ratio = 0.9f;
+    std::vector<bool> taken(frame.features.size(), false);
+    for (size_t i = 0; i < frame.points.size(); ++i) taken[i] = frame.points[i] != nullptr;
+    const auto extra = SearchByProjection(frame.features, candidates, search, &taken);
+    for (size_t k = 0; k < extra.size(); ++k)
+      if (extra[k] >= 0) frame.points[size_t(extra[k])] = sources[k];
+    OptimizeFramePose(frame);
+    good = DiscardOutliers(frame);
+    if (good >= 50) {
+      reference_keyframe_ = keyframe;
+      spdlog::info("relocalised against keyframe {} with {} inliers", keyframe->id, good);
+      return true;
+    }
+  }
+  frame.has_pose = false;
+  frame.ResetMatches();
+  return false;
+}
+
+std::vector<std::pair<double, Rigid3>> Tracker::WorldFromCamTrajectory() const {
+  std::vector<std::pair<double, Rigid3>> out;
+  out.reserve(records_.size());
+  for (const auto& r : records_) {
+    KeyFrame* kf = r.reference;
+    Rigid3 cam_from_kf = r.cam_from_reference;
+    // A culled reference is replaced by its parent through the stored relative pose.
+    for (int guard = 0; kf && kf->bad && guard < 1000; ++guard) {
+      cam_from_kf = cam_from_kf * kf->cam_from_parent;
+      kf = kf->parent;
+    }
+    if (!kf) continue;
+    const Rigid3 cam_from_world = cam_from_kf * kf->cam_from_world;
+    out.emplace_back(r.timestamp, cam_from_world.Inverse());
+  }
+  return out;
+}
+
+}  // namespace voom
