@@ -27,31 +27,77 @@ struct PreparedPrimitive {
   // Bounding sphere (world centre minus ray origin, squared radius); planes have none.
   bool has_sphere = false;
   Eigen::Vector3d center_from_origin;
+  double center_distance2 = 0;  // |centre - origin|^2
   double radius2 = 0;
+  // Planes: world normal and signed height of the origin above the plane, so the hit is
+  // s = -height / (normal . d) without a change of frame.
+  Eigen::Vector3d plane_normal_world;
+  double origin_height = 0;
 };
 
-std::vector<PreparedPrimitive> Prepare(const SynthScene& scene, const Eigen::Vector3d& origin_world) {
-  std::vector<PreparedPrimitive> prepared;
-  // Planes first: they are cheap and give a bound that culls the rest.
-  for (int pass = 0; pass < 2; ++pass) {
-    for (const Primitive& prim : scene.primitives()) {
-      if ((prim.shape == Shape::kPlane) != (pass == 0)) continue;
-      PreparedPrimitive p;
-      p.primitive = &prim;
-      p.local_from_world = prim.world_from_local.RotationMatrix().transpose();
-      p.origin_local = p.local_from_world * (origin_world - prim.world_from_local.translation());
-      if (prim.shape != Shape::kPlane) {
-        const double radius = prim.shape == Shape::kBox ? prim.half_size.norm() : prim.half_size.maxCoeff();
-        p.center_from_origin = prim.world_from_local.translation() - origin_world;
-        p.radius2 = radius * radius;
-        // No culling when the camera is inside the sphere (cannot happen on the default
-        // paths, but keeps the renderer correct for any pose).
-        p.has_sphere = p.center_from_origin.squaredNorm() > p.radius2;
-      }
-      prepared.push_back(p);
+// All primitives of one view, with one bounding sphere around the non-planar ones (the
+// furniture and objects gather around the table), so rays towards walls and floor skip
+// them with a single test.
+struct PreparedScene {
+  std::vector<PreparedPrimitive> planes;
+  std::vector<PreparedPrimitive> solids;
+  bool has_group_sphere = false;
+  Eigen::Vector3d group_center_from_origin;
+  double group_center_distance2 = 0;
+  double group_radius2 = 0;
+};
+
+PreparedScene Prepare(const SynthScene& scene, const Eigen::Vector3d& origin_world) {
+  PreparedScene prepared;
+  for (const Primitive& prim : scene.primitives()) {
+    PreparedPrimitive p;
+    p.primitive = &prim;
+    p.local_from_world = prim.world_from_local.RotationMatrix().transpose();
+    p.origin_local = p.local_from_world * (origin_world - prim.world_from_local.translation());
+    if (prim.shape == Shape::kPlane) {
+      p.plane_normal_world = prim.world_from_local.RotationMatrix().col(2);
+      p.origin_height = p.origin_local.z();
+      prepared.planes.push_back(p);
+      continue;
     }
+    const double radius = prim.shape == Shape::kBox ? prim.half_size.norm() : prim.half_size.maxCoeff();
+    p.center_from_origin = prim.world_from_local.translation() - origin_world;
+    p.center_distance2 = p.center_from_origin.squaredNorm();
+    p.radius2 = radius * radius;
+    // No culling when the camera is inside the sphere (cannot happen on the default
+    // paths, but keeps the renderer correct for any pose).
+    p.has_sphere = p.center_distance2 > p.radius2;
+    prepared.solids.push_back(p);
+  }
+  if (!prepared.solids.empty()) {
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (const auto& p : prepared.solids) centroid += p.center_from_origin;
+    centroid /= double(prepared.solids.size());
+    double radius = 0;
+    bool all = true;
+    for (const auto& p : prepared.solids) {
+      radius = std::max(radius, (p.center_from_origin - centroid).norm() + std::sqrt(p.radius2));
+      all = all && p.has_sphere;
+    }
+    prepared.group_center_from_origin = centroid;
+    prepared.group_center_distance2 = centroid.squaredNorm();
+    prepared.group_radius2 = radius * radius;
+    prepared.has_group_sphere = all && prepared.group_center_distance2 > prepared.group_radius2;
   }
   return prepared;
+}
+
+// Ray-sphere rejection for the ray s d (s > 0) and a sphere at c (origin outside):
+// the closest approach is at s* = (d.c) / (d.d) with squared distance |c|^2 - (d.c)^2/(d.d);
+// the ray misses when that exceeds r^2, or when the sphere is entered beyond `best_s`.
+inline bool SphereMissed(const Eigen::Vector3d& d, double dd, const Eigen::Vector3d& c, double c2,
+                         double r2, double best_s) {
+  const double b = d.dot(c);
+  if (b <= 0) return true;
+  const double slack = r2 * dd - (c2 * dd - b * b);  // (r^2 - h^2) dd
+  if (slack < 0) return true;
+  if (best_s < kInf && (b - std::sqrt(slack)) > best_s * dd) return true;
+  return false;
 }
 
 struct PixelHit {
@@ -60,28 +106,33 @@ struct PixelHit {
   Eigen::Vector3d normal_local;
 };
 
-inline PixelHit Trace(const std::vector<PreparedPrimitive>& prepared, const Eigen::Vector3d& d) {
+inline PixelHit Trace(const PreparedScene& prepared, const Eigen::Vector3d& d) {
   PixelHit best;
-  const double dd = d.squaredNorm();
-  for (const PreparedPrimitive& p : prepared) {
-    if (p.has_sphere) {
-      // Ray-sphere rejection: closest approach of the ray to the centre and entry point.
-      const double b = d.dot(p.center_from_origin);
-      if (b <= 0) continue;
-      const double h2 = p.center_from_origin.squaredNorm() - b * b / dd;
-      if (h2 > p.radius2) continue;
-      const double s_enter = (b - std::sqrt((p.radius2 - h2) * dd)) / dd;
-      if (s_enter > best.s) continue;
+  for (const PreparedPrimitive& p : prepared.planes) {
+    const double dn = p.plane_normal_world.dot(d);
+    if (std::abs(dn) < 1e-300) continue;
+    const double s = -p.origin_height / dn;
+    if (s > 1e-9 && s < best.s) {
+      best.s = s;
+      best.prim = &p;
+      best.normal_local = Eigen::Vector3d::UnitZ();
     }
+  }
+  const double dd = d.squaredNorm();
+  if (prepared.has_group_sphere &&
+      SphereMissed(d, dd, prepared.group_center_from_origin, prepared.group_center_distance2,
+                   prepared.group_radius2, best.s))
+    return best;
+  for (const PreparedPrimitive& p : prepared.solids) {
+    if (p.has_sphere && SphereMissed(d, dd, p.center_from_origin, p.center_distance2, p.radius2, best.s))
+      continue;
     const Eigen::Vector3d dl = p.local_from_world * d;
     Eigen::Vector3d normal;
     double s = -1;
-    switch (p.primitive->shape) {
-      case Shape::kPlane: s = IntersectPlaneLocal(p.origin_local, dl, 1e-9, &normal); break;
-      case Shape::kBox: s = IntersectBoxLocal(p.origin_local, dl, p.primitive->half_size, 1e-9, &normal); break;
-      case Shape::kEllipsoid:
-        s = IntersectEllipsoidLocal(p.origin_local, dl, p.primitive->half_size, 1e-9, &normal);
-        break;
+    if (p.primitive->shape == Shape::kBox) {
+      s = IntersectBoxLocal(p.origin_local, dl, p.primitive->half_size, 1e-9, &normal);
+    } else {
+      s = IntersectEllipsoidLocal(p.origin_local, dl, p.primitive->half_size, 1e-9, &normal);
     }
     if (s > 0 && s < best.s) {
       best.s = s;
@@ -178,7 +229,7 @@ RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera,
 
   const Eigen::Vector3d origin = world_from_cam.translation();
   const Eigen::Matrix3d world_from_cam_rotation = world_from_cam.RotationMatrix();
-  const std::vector<PreparedPrimitive> prepared = Prepare(scene, origin);
+  const PreparedScene prepared = Prepare(scene, origin);
   const double inv_fx = 1.0 / camera.fx, inv_fy = 1.0 / camera.fy;
   const float mean_focal = float(0.5 * (camera.fx + camera.fy));
 

@@ -112,30 +112,32 @@ double DistanceToBoxSurface(const Eigen::Vector3d& p, const Eigen::Vector3d& hal
 // Closest point x on x^T diag(1/a^2) x = 1 to y (in the positive octant by symmetry):
 // x_i = a_i^2 y_i / (t + a_i^2), where t is the largest root of
 //   F(t) = sum_i (a_i y_i / (t + a_i^2))^2 - 1,
-// strictly decreasing on t > -min a_i^2 (the closest point's Lagrange multiplier).
-// Bisection between F >= 0 and F <= 0 bounds; y along the shortest axis is nudged off 0
-// so F has a pole there (points on the medial surface then pick one of the two equally
-// near closest points).
+// strictly decreasing on t > -m^2 (m the shortest semi-axis; t is the closest point's
+// Lagrange multiplier). Bisection runs on u = t + m^2 > 0, which keeps full relative
+// precision near the pole at u = 0 (points deep inside). y along the shortest axis is
+// nudged off 0 so the pole exists (points on the medial surface then get one of their
+// equally near closest points).
 double DistanceToEllipsoidSurface(const Eigen::Vector3d& p, const Eigen::Vector3d& axes) {
   Eigen::Vector3d y = p.cwiseAbs();
   int m = 0;
   for (int i = 1; i < 3; ++i)
     if (axes[i] < axes[m]) m = i;
   const double am = axes[m];
-  const double am2 = am * am;
   if (y[m] < 1e-12 * am) y[m] = 1e-12 * am;
-  const Eigen::Vector3d a2 = axes.cwiseProduct(axes);
-  auto f = [&](double t) {
+  Eigen::Vector3d offset;  // a_i^2 - m^2 >= 0
+  for (int i = 0; i < 3; ++i) offset[i] = axes[i] * axes[i] - am * am;
+  auto f = [&](double u) {
     double sum = 0;
     for (int i = 0; i < 3; ++i) {
-      const double r = axes[i] * y[i] / (t + a2[i]);
+      const double r = axes[i] * y[i] / (u + offset[i]);
       sum += r * r;
     }
     return sum - 1.0;
   };
-  double lo = -am2 + am * y[m];
-  double hi = std::max(lo, axes.cwiseProduct(y).norm() - am2);
-  for (int iter = 0; iter < 200; ++iter) {
+  // F(u_lo) >= 0 from the m term alone; F(u_hi) <= 0 since every denominator >= u_hi.
+  double lo = am * y[m];
+  double hi = std::max(lo, axes.cwiseProduct(y).norm());
+  for (int iter = 0; iter < 400; ++iter) {
     const double mid = 0.5 * (lo + hi);
     if (mid <= lo || mid >= hi) break;
     if (f(mid) > 0) {
@@ -144,9 +146,9 @@ double DistanceToEllipsoidSurface(const Eigen::Vector3d& p, const Eigen::Vector3
       hi = mid;
     }
   }
-  const double t = 0.5 * (lo + hi);
+  const double u = 0.5 * (lo + hi);
   Eigen::Vector3d x;
-  for (int i = 0; i < 3; ++i) x[i] = a2[i] * y[i] / (t + a2[i]);
+  for (int i = 0; i < 3; ++i) x[i] = axes[i] * axes[i] * y[i] / (u + offset[i]);
   return (x - y).norm();
 }
 
@@ -337,18 +339,19 @@ SynthScene BuildDefaultScene(uint64_t seed, const RoomLayout& layout) {
     }
   }
 
-  // A desk scene: footprint circles (half-diagonal / max semi-axis plus 1.5 cm jitter)
-  // of the nominal layout do not overlap, so any yaw keeps objects apart.
+  // A desk scene. Objects with free yaw have footprint circles (half-diagonal / largest
+  // semi-axis, plus the 1.5 cm jitter) clear of their neighbours; the tv and keyboard
+  // only turn a little (tests check the solids never intersect).
   const double pi = kPi;
   const ObjectSpec specs[] = {
       {62, Shape::kBox, 0.00, 0.30, {0.32, 0.03, 0.21}, 0.17, 0, false},        // tv
       {66, Shape::kBox, 0.00, -0.12, {0.21, 0.07, 0.015}, 0.2, 0, false},       // keyboard
-      {64, Shape::kEllipsoid, 0.33, -0.12, {0.05, 0.03, 0.02}, pi, 0, false},   // mouse
+      {64, Shape::kEllipsoid, 0.34, -0.08, {0.05, 0.03, 0.02}, pi, 0, false},   // mouse
       {63, Shape::kBox, -0.48, -0.05, {0.17, 0.12, 0.012}, 0.7, 0, false},      // laptop
       {41, Shape::kEllipsoid, 0.55, 0.05, {0.045, 0.045, 0.055}, pi, 0, false}, // cup
       {41, Shape::kEllipsoid, -0.20, 0.12, {0.04, 0.04, 0.05}, pi, 0, false},   // cup
       {39, Shape::kEllipsoid, 0.62, 0.28, {0.035, 0.035, 0.12}, pi, 0, false},  // bottle
-      {73, Shape::kBox, 0.45, -0.30, {0.11, 0.075, 0.02}, pi, 0, false},        // book
+      {73, Shape::kBox, 0.47, -0.29, {0.11, 0.075, 0.02}, pi, 0, false},        // book
       {45, Shape::kEllipsoid, -0.66, -0.33, {0.08, 0.08, 0.035}, pi, 0, false}, // bowl
       {75, Shape::kEllipsoid, 0.42, 0.22, {0.05, 0.05, 0.11}, pi, 0, false},    // vase
       {77, Shape::kEllipsoid, -0.50, 0.28, {0.09, 0.07, 0.12}, pi, 0, false},   // teddy bear

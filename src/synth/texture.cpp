@@ -17,9 +17,10 @@ inline uint32_t Avalanche(uint32_t h) {
   return h;
 }
 
+// Odd multipliers spread x and y over all bits before one avalanche; the seed is
+// pre-mixed by the caller's choice of seeds (themselves hashes).
 inline uint32_t Hash2(int32_t x, int32_t y, uint32_t seed) {
-  uint32_t h = Avalanche(seed ^ (uint32_t(x) * 0x9e3779b1u));
-  return Avalanche(h ^ (uint32_t(y) * 0x85ebca77u) ^ 0x27d4eb2fu);
+  return Avalanche(seed ^ (uint32_t(x) * 0x9e3779b1u) ^ (uint32_t(y) * 0x85ebca77u + 0x27d4eb2fu));
 }
 
 inline float Unit(uint32_t h) { return float(h >> 8) * (1.0f / 16777216.0f); }
