@@ -7,7 +7,7 @@ PACKAGES=(
   build-essential cmake pkg-config git ca-certificates
   libeigen3-dev libopencv-dev libceres-dev
   libpcl-dev liboctomap-dev octomap-tools libopen3d-dev
-  libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri libgbm1
+  libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri libgbm1
   nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libcereal-dev
   python3 time

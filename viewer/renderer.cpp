@@ -35,21 +35,47 @@ const char* kPointVs = R"(#version 330 core
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 color;
 uniform mat4 clip_from_world;
-uniform float point_size;
-out vec3 v_color;
+out vec3 g_color;
 void main() {
   gl_Position = clip_from_world * vec4(position, 1.0);
-  gl_PointSize = point_size;
-  v_color = color;
+  g_color = color;
+})";
+
+// Points become screen-aligned quads rather than GL point sprites: llvmpipe rasterises
+// multisampled sprites half a pixel off (and drops 1-pixel sprites between samples),
+// while triangles follow the sample rules exactly, so a point lands on its pixel.
+const char* kPointGs = R"(#version 330 core
+layout(points) in;
+layout(triangle_strip, max_vertices = 4) out;
+uniform vec2 viewport;
+uniform float point_size;
+in vec3 g_color[];
+out vec3 v_color;
+out vec2 v_corner;
+void main() {
+  vec4 p = gl_in[0].gl_Position;
+  if (p.z < -p.w || p.w <= 0.0) return;  // behind the near plane
+  vec2 half_ndc = vec2(point_size) / viewport;  // (size / 2) px in NDC units of 2 / viewport
+  for (int i = 0; i < 4; ++i) {
+    vec2 corner = vec2((i & 1) == 0 ? -1.0 : 1.0, (i & 2) == 0 ? -1.0 : 1.0);
+    gl_Position = vec4(p.xy + corner * half_ndc * p.w, p.z, p.w);
+    v_color = g_color[0];
+    v_corner = corner;
+    EmitVertex();
+  }
+  EndPrimitive();
 })";
 
 const char* kPointFs = R"(#version 330 core
 in vec3 v_color;
+in vec2 v_corner;
+uniform float point_size;
 out vec4 frag_color;
 void main() {
-  // Round points: squares look like a grid artefact at large sizes.
-  vec2 d = gl_PointCoord * 2.0 - 1.0;
-  if (dot(d, d) > 1.0) discard;
+  // Round points: squares look like a grid artefact at large sizes. The half-pixel slack
+  // keeps points of one or two pixels whole.
+  float r = 0.5 * point_size;
+  if (length(v_corner) * r > r + 0.5) discard;
   frag_color = vec4(v_color, 1.0);
 })";
 
@@ -373,7 +399,7 @@ OffscreenRenderer::OffscreenRenderer(const RendererOptions& options) : impl_(std
   impl_->options = options;
   impl_->context = std::make_unique<EglContext>(options.platform);
   impl_->CreateFramebuffers();
-  impl_->point_program = LinkProgram("points", kPointVs, kPointFs);
+  impl_->point_program = LinkProgram("points", kPointVs, kPointFs, kPointGs);
   impl_->mesh_program = LinkProgram("mesh", kMeshVs, kMeshFs);
   impl_->line_program = LinkProgram("lines", kLineVs, kLineFs, kLineGs);
   impl_->CreateSphere();
@@ -475,7 +501,6 @@ cv::Mat OffscreenRenderer::Render(const ViewCamera& view) {
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
   glDisable(GL_CULL_FACE);
-  glEnable(GL_PROGRAM_POINT_SIZE);
   glEnable(GL_MULTISAMPLE);
 
   if (s.has_scene) {
@@ -489,6 +514,7 @@ cv::Mat OffscreenRenderer::Render(const ViewCamera& view) {
     glUniformMatrix4fv(glGetUniformLocation(s.point_program, "clip_from_world"), 1, GL_FALSE,
                        clip_from_world.data());
     glUniform1f(glGetUniformLocation(s.point_program, "point_size"), s.scene.point_size_px);
+    glUniform2f(glGetUniformLocation(s.point_program, "viewport"), static_cast<float>(w), static_cast<float>(h));
     for (const GpuMesh* m : {&s.points}) {
       if (m->vao == 0) continue;
       glBindVertexArray(m->vao);
