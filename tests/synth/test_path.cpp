@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "support/test_support.h"
 #include "voom/core/error.h"
 #include "voom/synth/generator.h"
 
@@ -172,6 +173,15 @@ TEST(SynthPresets, CameraIsTumFr1WithoutDistortion) {
   EXPECT_EQ(config.th_depth, 40);
   EXPECT_EQ(config.fps, 30);
   EXPECT_NO_THROW(config.Check());
+  // config/synthetic.yaml describes the same camera.
+  const SystemConfig file = SystemConfig::Load(test::SourceDir() + "/config/synthetic.yaml");
+  EXPECT_EQ(file.camera.fx, camera.fx);
+  EXPECT_EQ(file.camera.cy, camera.cy);
+  EXPECT_EQ(file.camera.width, camera.width);
+  EXPECT_FALSE(file.camera.HasDistortion());
+  EXPECT_EQ(file.depth_map_factor, config.depth_map_factor);
+  EXPECT_EQ(file.bf, config.bf);
+  EXPECT_EQ(file.fps, config.fps);
   // Half resolution: same field of view (pixel edges scale, centres move by half a pixel).
   const PinholeCamera half = SynthCamera(320, 240);
   EXPECT_NEAR(half.fx, 517.3 / 2, 1e-12);
