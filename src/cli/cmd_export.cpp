@@ -1,19 +1,93 @@
-// `voom export`: not built yet (see the issue tracker).
+// `voom export`: a saved map to open formats (PCL clouds, OctoMap, ellipsoid meshes,
+// Open3D TSDF mesh). See include/voom/export/export.h for what each product holds.
 #include <cstdio>
+#include <memory>
+#include <string>
 
 #include "cli/commands.h"
+#include "voom/core/error.h"
+#include "voom/export/export.h"
+#include "voom/map/map_data.h"
 
 namespace voom::cli {
 
+namespace {
+
+struct ExportArgs {
+  std::string map_path;
+  std::string sequence;
+  std::string out;
+  std::string what = "all";
+  ExportOptions options;
+  bool quiet = false;
+};
+
+int RunExport(const ExportArgs& args) {
+  // Parse everything that can be wrong on the command line before reading the map.
+  const std::vector<ExportProduct> products = ParseExportProducts(args.what);
+  args.options.Check();
+  const MapData map = LoadMapFile(args.map_path);
+  bool needs_images = false;
+  for (ExportProduct p : products) {
+    needs_images |= p == ExportProduct::kDense || p == ExportProduct::kOctomap || p == ExportProduct::kTsdf;
+  }
+  const std::string sequence_dir = needs_images ? ResolveSequenceDir(map, args.sequence) : args.sequence;
+  ExportOptions options = args.options;
+  options.show_progress = !args.quiet;
+  std::fprintf(stderr, "voom export: %zu keyframes, %zu map points, %zu objects -> %s\n",
+               map.keyframes.size(), map.points.size(), map.objects.size(), args.out.c_str());
+  const std::vector<ProductReport> reports = ExportMap(map, sequence_dir, args.out, products, options);
+  double total = 0;
+  std::printf("%-11s %9s  %s\n", "product", "time (s)", "result");
+  for (const ProductReport& r : reports) {
+    total += r.seconds;
+    std::printf("%-11s %9.2f  %s\n", ExportProductName(r.product), r.seconds, r.summary.c_str());
+    for (const std::string& file : r.files) std::printf("%-11s %9s    %s\n", "", "", file.c_str());
+  }
+  std::printf("%-11s %9.2f\n", "total", total);
+  return 0;
+}
+
+}  // namespace
+
 void AddExportCommand(CLI::App& app, CommandAction& action) {
-  CLI::App* sub = app.add_subcommand("export", "(not implemented yet)");
-  sub->allow_extras();
-  sub->callback([&action] {
-    action = [] {
-      std::fprintf(stderr, "voom export: not implemented yet\n");
-      return 2;
-    };
-  });
+  auto args = std::make_shared<ExportArgs>();
+  ExportOptions& o = args->options;
+  CLI::App* sub = app.add_subcommand(
+      "export",
+      "Export a map: sparse.pcd/.ply (map points), dense.pcd/.ply (fused keyframe depth), "
+      "octomap.bt + octomap_color.ot, ellipsoids.ply/.obj/.mtl (objects), tsdf_mesh.ply (Open3D TSDF)");
+  sub->add_option("--map", args->map_path, "map file written by `voom run` (OUT/map.voom)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  sub->add_option("--sequence", args->sequence,
+                  "sequence folder with the keyframe images (default: the one stored in the map)");
+  sub->add_option("--out", args->out, "output folder (created when missing)")->required();
+  sub->add_option("--what", args->what,
+                  "comma-separated products: sparse, dense, octomap, ellipsoids, tsdf, all")
+      ->capture_default_str();
+  sub->add_option("--voxel", o.dense_voxel, "dense cloud voxel size, metres")->capture_default_str();
+  sub->add_option("--min-depth", o.min_depth, "ignore depth below this, metres")->capture_default_str();
+  sub->add_option("--max-depth", o.max_depth, "ignore depth above this (dense, tsdf), metres")
+      ->capture_default_str();
+  sub->add_option("--stride", o.pixel_stride, "use every N-th pixel in u and v (dense, octomap)")
+      ->capture_default_str();
+  sub->add_flag("--label-objects", o.label_objects,
+                "dense cloud as PointXYZRGBL: label = object id + 1 of the ellipsoid a point lies in, 0 = none");
+  sub->add_option("--label-margin", o.label_margin,
+                  "grow each ellipsoid by this much (metres) when labelling")
+      ->capture_default_str();
+  sub->add_option("--octomap-resolution", o.octomap_resolution, "OctoMap leaf size, metres")
+      ->capture_default_str();
+  sub->add_option("--octomap-max-range", o.octomap_max_range,
+                  "OctoMap ray length limit from the sensor, metres")
+      ->capture_default_str();
+  sub->add_option("--tsdf-voxel", o.tsdf_voxel, "TSDF voxel size, metres")->capture_default_str();
+  sub->add_option("--tsdf-trunc", o.tsdf_sdf_trunc, "TSDF truncation distance, metres")->capture_default_str();
+  sub->add_option("--ellipsoid-slices", o.ellipsoid_slices, "ellipsoid mesh meridians")->capture_default_str();
+  sub->add_option("--ellipsoid-stacks", o.ellipsoid_stacks, "ellipsoid mesh bands")->capture_default_str();
+  sub->add_flag("--quiet", args->quiet, "no progress bars");
+  sub->callback([args, &action] { action = [args] { return RunExport(*args); }; });
 }
 
 }  // namespace voom::cli

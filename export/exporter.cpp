@@ -1,0 +1,185 @@
+// Export orchestration: options, product list, sequence folder, timing. The products
+// themselves live in one translation unit per library (pcl_clouds.cpp,
+// octomap_export.cpp, tsdf_export.cpp) to keep the heavy headers apart.
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+
+#include "voom/core/atomic_file.h"
+#include "voom/core/error.h"
+#include "voom/core/timing.h"
+#include "voom/export/ellipsoid_mesh.h"
+#include "voom/export/export.h"
+#include "voom/export/keyframe_depth.h"
+
+namespace voom {
+
+namespace fs = std::filesystem;
+
+const char* ExportProductName(ExportProduct product) {
+  switch (product) {
+    case ExportProduct::kSparse: return "sparse";
+    case ExportProduct::kDense: return "dense";
+    case ExportProduct::kOctomap: return "octomap";
+    case ExportProduct::kEllipsoids: return "ellipsoids";
+    case ExportProduct::kTsdf: return "tsdf";
+  }
+  return "?";
+}
+
+std::vector<ExportProduct> AllExportProducts() {
+  return {ExportProduct::kSparse, ExportProduct::kDense, ExportProduct::kOctomap,
+          ExportProduct::kEllipsoids, ExportProduct::kTsdf};
+}
+
+std::vector<ExportProduct> ParseExportProducts(const std::string& list) {
+  std::vector<ExportProduct> products;
+  const auto add = [&](ExportProduct p) {
+    for (ExportProduct q : products) {
+      if (q == p) return;
+    }
+    products.push_back(p);
+  };
+  std::stringstream stream(list);
+  std::string item;
+  while (std::getline(stream, item, ',')) {
+    item.erase(0, item.find_first_not_of(" \t"));
+    item.erase(item.find_last_not_of(" \t") + 1);
+    if (item.empty()) continue;
+    if (item == "all") {
+      for (ExportProduct p : AllExportProducts()) add(p);
+      continue;
+    }
+    bool found = false;
+    for (ExportProduct p : AllExportProducts()) {
+      if (item == ExportProductName(p)) {
+        add(p);
+        found = true;
+      }
+    }
+    if (!found) {
+      throw ConfigError("--what: unknown product '" + item +
+                        "' (choose from sparse, dense, octomap, ellipsoids, tsdf, all)");
+    }
+  }
+  if (products.empty()) throw ConfigError("--what: no product given");
+  return products;
+}
+
+void ExportOptions::Check() const {
+  const auto positive = [](double value, const char* name) {
+    if (!(std::isfinite(value) && value > 0)) {
+      throw ConfigError(std::string("export option ") + name + " must be a positive number");
+    }
+  };
+  positive(min_depth, "--min-depth");
+  positive(max_depth, "--max-depth");
+  if (!(max_depth > min_depth)) throw ConfigError("export options: --max-depth must exceed --min-depth");
+  if (pixel_stride < 1 || pixel_stride > 64) throw ConfigError("export option --stride must be 1..64");
+  positive(dense_voxel, "--voxel");
+  if (!(std::isfinite(label_margin) && label_margin >= 0)) {
+    throw ConfigError("export option --label-margin must be >= 0");
+  }
+  positive(octomap_resolution, "--octomap-resolution");
+  positive(octomap_max_range, "--octomap-max-range");
+  positive(tsdf_voxel, "--tsdf-voxel");
+  positive(tsdf_sdf_trunc, "--tsdf-trunc");
+  if (tsdf_sdf_trunc < tsdf_voxel) {
+    throw ConfigError("export option --tsdf-trunc must be at least one TSDF voxel (--tsdf-voxel)");
+  }
+  if (ellipsoid_slices < 3 || ellipsoid_stacks < 2) {
+    throw ConfigError("export options: ellipsoid meshes need >= 3 slices and >= 2 stacks");
+  }
+}
+
+std::string ResolveSequenceDir(const MapData& map, const std::string& override_dir) {
+  const std::string dir = override_dir.empty() ? map.sequence_dir : override_dir;
+  if (dir.empty()) {
+    throw InputError("the map does not name its sequence folder; pass --sequence DIR");
+  }
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) {
+    throw InputError(dir + ": sequence folder not found" +
+                     (override_dir.empty() ? std::string(" (stored in the map; pass --sequence DIR)")
+                                           : std::string()));
+  }
+  return dir;
+}
+
+void CheckKeyframeImages(const MapData& map, const std::string& sequence_dir) {
+  if (map.keyframes.empty()) throw InputError("the map has no keyframes: nothing to fuse");
+  std::error_code ec;
+  for (const KeyframeData& keyframe : map.keyframes) {
+    for (const std::string& path :
+         {KeyframeColorPath(sequence_dir, keyframe), KeyframeDepthPath(sequence_dir, keyframe)}) {
+      if (!fs::is_regular_file(path, ec)) {
+        throw InputError(path + ": image of keyframe " + std::to_string(keyframe.id) +
+                         " not found (sequence folder " + sequence_dir + ")");
+      }
+    }
+    if (!keyframe.world_from_cam.IsFinite()) {
+      throw InputError("keyframe " + std::to_string(keyframe.id) + ": pose is not finite");
+    }
+  }
+}
+
+std::string ExportEllipsoids(const MapData& map, const std::string& out_dir,
+                             const ExportOptions& options) {
+  const size_t n = WriteEllipsoidMeshes(map, (fs::path(out_dir) / "ellipsoids.ply").string(),
+                                        (fs::path(out_dir) / "ellipsoids.obj").string(),
+                                        options.ellipsoid_slices, options.ellipsoid_stacks);
+  const size_t per_object = 2 + size_t(options.ellipsoid_stacks - 1) * options.ellipsoid_slices;
+  return std::to_string(n) + " objects, " + std::to_string(n * per_object) + " vertices";
+}
+
+std::vector<ProductReport> ExportMap(const MapData& map, const std::string& sequence_dir,
+                                     const std::string& out_dir,
+                                     const std::vector<ExportProduct>& products,
+                                     const ExportOptions& options) {
+  options.Check();
+  map.camera.Check("map camera");
+  bool needs_images = false;
+  for (ExportProduct p : products) {
+    needs_images |= p == ExportProduct::kDense || p == ExportProduct::kOctomap || p == ExportProduct::kTsdf;
+  }
+  // Fail before writing anything: a missing image found after an hour-long export would
+  // waste the products already done only if the user had to re-run them.
+  if (needs_images) CheckKeyframeImages(map, sequence_dir);
+  EnsureDirectory(out_dir);
+
+  const auto path = [&](const char* name) { return (fs::path(out_dir) / name).string(); };
+  std::vector<ProductReport> reports;
+  for (ExportProduct product : products) {
+    ProductReport report;
+    report.product = product;
+    const auto start = std::chrono::steady_clock::now();
+    switch (product) {
+      case ExportProduct::kSparse:
+        report.summary = ExportSparseCloud(map, out_dir);
+        report.files = {path("sparse.pcd"), path("sparse.ply")};
+        break;
+      case ExportProduct::kDense:
+        report.summary = ExportDenseCloud(map, sequence_dir, out_dir, options);
+        report.files = {path("dense.pcd"), path("dense.ply")};
+        break;
+      case ExportProduct::kOctomap:
+        report.summary = ExportOctomap(map, sequence_dir, out_dir, options);
+        report.files = {path("octomap.bt"), path("octomap_color.ot")};
+        break;
+      case ExportProduct::kEllipsoids:
+        report.summary = ExportEllipsoids(map, out_dir, options);
+        report.files = {path("ellipsoids.ply"), path("ellipsoids.obj"), path("ellipsoids.mtl")};
+        break;
+      case ExportProduct::kTsdf:
+        report.summary = ExportTsdfMesh(map, sequence_dir, out_dir, options);
+        report.files = {path("tsdf_mesh.ply")};
+        break;
+    }
+    report.seconds = MillisecondsSince(start) / 1000.0;
+    reports.push_back(std::move(report));
+  }
+  return reports;
+}
+
+}  // namespace voom
