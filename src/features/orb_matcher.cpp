@@ -169,16 +169,56 @@ std::vector<int> SearchByProjection(const FrameFeatures& frame, const std::vecto
 
 namespace {
 
-// Descriptors as 4 words each, contiguous, so the brute-force loop streams memory.
-std::vector<std::array<uint64_t, 4>> PackDescriptors(const std::vector<Descriptor>& d) {
-  std::vector<std::array<uint64_t, 4>> packed(d.size());
-  for (size_t i = 0; i < d.size(); ++i) std::memcpy(packed[i].data(), d[i].data(), 32);
+using Words = std::array<uint64_t, 4>;
+
+// The selected descriptors as 4 words each, contiguous, so the brute-force loop streams
+// memory and skips unusable entries.
+std::vector<Words> PackDescriptors(const std::vector<Descriptor>& d, const std::vector<int>& selected) {
+  std::vector<Words> packed(selected.size());
+  for (size_t k = 0; k < selected.size(); ++k) std::memcpy(packed[k].data(), d[selected[k]].data(), 32);
   return packed;
 }
 
-inline int Distance(const std::array<uint64_t, 4>& a, const std::array<uint64_t, 4>& b) {
+inline int Distance(const Words& a, const Words& b) {
   return internal::PopcountSum4(a[0] ^ b[0], a[1] ^ b[1], a[2] ^ b[2], a[3] ^ b[3]);
 }
+
+// Distances from one descriptor to many, the inner loop of every brute-force search.
+// Portable builds cannot assume the POPCNT instruction, so on x86-64 a second copy of
+// the loop is compiled for it and chosen at run time.
+template <bool kHardwarePopcount>
+__attribute__((always_inline)) inline void DistanceRowKernel(const Words& q, const Words* train, size_t n, int* out) {
+  for (size_t k = 0; k < n; ++k) {
+    const Words& t = train[k];
+    if constexpr (kHardwarePopcount) {
+      out[k] = __builtin_popcountll(q[0] ^ t[0]) + __builtin_popcountll(q[1] ^ t[1]) +
+               __builtin_popcountll(q[2] ^ t[2]) + __builtin_popcountll(q[3] ^ t[3]);
+    } else {
+      out[k] = Distance(q, t);
+    }
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__POPCNT__)
+__attribute__((target("popcnt"))) void DistanceRowPopcnt(const Words& q, const Words* train, size_t n, int* out) {
+  DistanceRowKernel<true>(q, train, n, out);
+}
+void DistanceRowPortable(const Words& q, const Words* train, size_t n, int* out) {
+  DistanceRowKernel<false>(q, train, n, out);
+}
+void DistanceRow(const Words& q, const Words* train, size_t n, int* out) {
+  static const bool has_popcnt = __builtin_cpu_supports("popcnt");
+  if (has_popcnt) {
+    DistanceRowPopcnt(q, train, n, out);
+  } else {
+    DistanceRowPortable(q, train, n, out);
+  }
+}
+#else
+void DistanceRow(const Words& q, const Words* train, size_t n, int* out) {
+  DistanceRowKernel<internal::kHasHardwarePopcount>(q, train, n, out);
+}
+#endif
 
 }  // namespace
 
@@ -194,23 +234,22 @@ std::vector<int> SearchByDescriptor(const std::vector<Descriptor>& query, const 
                                     const std::vector<bool>* train_mask) {
   std::vector<int> match(query.size(), -1);
   std::vector<int> distance(query.size(), kNoDistance);
-  const auto packed_train = PackDescriptors(train);
-  // Only usable train entries enter the inner loop.
   std::vector<int> usable;
   usable.reserve(train.size());
   for (size_t t = 0; t < train.size(); ++t) {
     if (!train_mask || (*train_mask)[t]) usable.push_back(static_cast<int>(t));
   }
-  std::vector<std::array<uint64_t, 4>> usable_train(usable.size());
-  for (size_t k = 0; k < usable.size(); ++k) usable_train[k] = packed_train[usable[k]];
+  const std::vector<Words> usable_train = PackDescriptors(train, usable);
 
+  std::vector<int> row(usable_train.size());
   for (size_t q = 0; q < query.size(); ++q) {
     if (query_mask && !(*query_mask)[q]) continue;
-    std::array<uint64_t, 4> qd;
+    Words qd;
     std::memcpy(qd.data(), query[q].data(), 32);
+    DistanceRow(qd, usable_train.data(), usable_train.size(), row.data());
     int best = kNoDistance, second = kNoDistance, best_k = -1;
     for (size_t k = 0; k < usable_train.size(); ++k) {
-      const int d = Distance(qd, usable_train[k]);
+      const int d = row[k];
       if (d < best) {
         second = best;
         best = d;
@@ -262,11 +301,16 @@ std::vector<std::pair<int, int>> SearchForTriangulation(const FrameFeatures& fra
   for (size_t i = 0; i < frame2.size(); ++i) {
     if (!available2 || (*available2)[i]) usable2.push_back(static_cast<int>(i));
   }
-  const auto packed2 = PackDescriptors(frame2.descriptors);
-  const auto packed1 = PackDescriptors(frame1.descriptors);
+  const std::vector<Words> packed2 = PackDescriptors(frame2.descriptors, usable2);
+  std::vector<int> row(usable2.size());
   const float chi2 = static_cast<float>(options.epipolar_chi2);
   const float epipole_factor = static_cast<float>(options.epipole_distance2_factor);
 
+  // A candidate farther than max_distance / ratio can neither be the match nor make the
+  // ratio test fail (as second best), so it skips the geometric test.
+  const int relevant = options.ratio < 1.0f && options.ratio > 0.0f
+                           ? static_cast<int>(std::floor(options.max_distance / options.ratio))
+                           : options.max_distance;
   std::vector<int> match(frame1.size(), -1), distance(frame1.size(), kNoDistance);
   for (size_t i1 = 0; i1 < frame1.size(); ++i1) {
     if (available1 && !(*available1)[i1]) continue;
@@ -275,11 +319,15 @@ std::vector<std::pair<int, int>> SearchForTriangulation(const FrameFeatures& fra
     const float norm2 = line.x() * line.x() + line.y() * line.y();
     if (!(norm2 > 0)) continue;
     const bool stereo1 = frame1.depth[i1] > 0;
+    Words q;
+    std::memcpy(q.data(), frame1.descriptors[i1].data(), 32);
+    DistanceRow(q, packed2.data(), packed2.size(), row.data());
     int best = kNoDistance, second = kNoDistance, best_i2 = -1;
-    for (int i2 : usable2) {
-      const int d = Distance(packed1[i1], packed2[i2]);
+    for (size_t k = 0; k < usable2.size(); ++k) {
+      const int d = row[k];
+      const int i2 = usable2[k];
       // A candidate that cannot become best or second needs no geometric test.
-      if (d >= second) continue;
+      if (d >= second || d > relevant) continue;
       const cv::KeyPoint& kp2 = frame2.keypoints_undistorted[i2];
       const int level2 = kp2.octave;
       if (!stereo1 && frame2.depth[i2] <= 0 && has_epipole) {

@@ -2,6 +2,7 @@
 // Helpers shared by the feature tests: images, synthetic texture, brute-force references.
 #include <algorithm>
 #include <cstdint>
+#include <ctime>
 #include <random>
 #include <string>
 #include <vector>
@@ -47,6 +48,13 @@ inline cv::Mat SyntheticTexture(int width, int height, uint32_t seed) {
   image16 += noise;
   image16.convertTo(image, CV_8UC1);
   return image;
+}
+
+// CPU time of the process (ms): on a shared machine wall time mostly measures others.
+inline double ProcessCpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec * 1e3 + t.tv_nsec * 1e-6;
 }
 
 // The i-th rgb frame of the real TUM chunk as grey; empty when the data is absent.

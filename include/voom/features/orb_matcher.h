@@ -26,6 +26,11 @@
 namespace voom {
 
 namespace internal {
+#if defined(__POPCNT__) || defined(__ARM_NEON) || defined(__aarch64__)
+constexpr bool kHasHardwarePopcount = true;
+#else
+constexpr bool kHasHardwarePopcount = false;
+#endif
 // Bit count of x by the SWAR reduction, used when the compiler may not emit POPCNT
 // (portable builds target baseline x86-64). Sums 4 words before the final multiply.
 inline int PopcountSum4(uint64_t a, uint64_t b, uint64_t c, uint64_t d) {
@@ -38,9 +43,12 @@ inline int PopcountSum4(uint64_t a, uint64_t b, uint64_t c, uint64_t d) {
     x = (x & m2) + ((x >> 2) & m2);
     return (x + (x >> 4)) & m4;  // each byte holds its bit count (<= 8)
   };
-  // Four words of byte counts <= 8 sum to <= 32 per byte: no overflow.
+  // Four words of byte counts <= 8 sum to <= 32 per byte; the total (<= 256) needs
+  // 16-bit lanes before the final horizontal sum.
   const uint64_t bytes = nibbles(a) + nibbles(b) + nibbles(c) + nibbles(d);
-  return static_cast<int>((bytes * 0x0101010101010101ULL) >> 56);
+  constexpr uint64_t m8 = 0x00ff00ff00ff00ffULL;
+  const uint64_t shorts = (bytes & m8) + ((bytes >> 8) & m8);
+  return static_cast<int>((shorts * 0x0001000100010001ULL) >> 48);
 #endif
 }
 }  // namespace internal

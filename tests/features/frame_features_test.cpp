@@ -1,0 +1,170 @@
+#include "voom/features/frame_features.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "feature_test_util.h"
+#include "voom/core/error.h"
+#include "voom/core/timing.h"
+
+namespace voom {
+namespace {
+
+SystemConfig RealConfig() { return SystemConfig::Load(test::DataPath("tum_fr1_rpy_0_150") + "/camera.yaml"); }
+
+TEST(FrameFeatures, RealFrameDepthUndistortionAndBounds) {
+  VOOM_REQUIRE_DATA("tum_fr1_rpy_0_150");
+  const SystemConfig config = RealConfig();
+  ASSERT_TRUE(config.camera.HasDistortion());
+  const TumSequence seq = TumSequence::Open(test::DataPath("tum_fr1_rpy_0_150"));
+  const cv::Mat gray = ToGray(seq.LoadColor(10), /*rgb_order=*/false);
+  const cv::Mat depth = seq.LoadDepth(10, config.depth_map_factor);
+  const FrameFeatures f = ExtractFrameFeatures(gray, depth, config.camera, config);
+
+  ASSERT_GE(f.size(), 950u);
+  ASSERT_EQ(f.keypoints_undistorted.size(), f.size());
+  ASSERT_EQ(f.descriptors.size(), f.size());
+  ASSERT_EQ(f.depth.size(), f.size());
+  ASSERT_EQ(f.u_right.size(), f.size());
+  EXPECT_EQ(f.scales.num_levels, 8);
+  EXPECT_FLOAT_EQ(f.bf, 40.0f);
+  EXPECT_NEAR(f.close_depth, config.CloseDepth(), 1e-5);
+  const Eigen::Vector4d b = config.camera.UndistortedBounds();
+  EXPECT_FLOAT_EQ(f.bounds.min_x, static_cast<float>(b[0]));
+  EXPECT_FLOAT_EQ(f.bounds.max_y, static_cast<float>(b[3]));
+
+  int with_depth = 0, close = 0;
+  double max_shift = 0;
+  for (size_t i = 0; i < f.size(); ++i) {
+    const cv::KeyPoint& kp = f.keypoints[i];
+    const cv::KeyPoint& ku = f.keypoints_undistorted[i];
+    EXPECT_EQ(ku.octave, kp.octave);
+    EXPECT_EQ(ku.angle, kp.angle);
+    const Eigen::Vector2d expected = config.camera.Undistort(Eigen::Vector2d(kp.pt.x, kp.pt.y));
+    EXPECT_NEAR(ku.pt.x, expected.x(), 1e-3);
+    EXPECT_NEAR(ku.pt.y, expected.y(), 1e-3);
+    // The distortion model maps the undistorted point back onto the detection.
+    const Eigen::Vector2d back = config.camera.Distort(Eigen::Vector2d(ku.pt.x, ku.pt.y));
+    EXPECT_NEAR(back.x(), kp.pt.x, 1e-2);
+    max_shift = std::max(max_shift, double(std::hypot(ku.pt.x - kp.pt.x, ku.pt.y - kp.pt.y)));
+
+    const float d = depth.at<float>(cvRound(kp.pt.y), cvRound(kp.pt.x));
+    if (d > 0) {
+      ++with_depth;
+      EXPECT_FLOAT_EQ(f.depth[i], d);
+      EXPECT_NEAR(f.u_right[i], ku.pt.x - 40.0f / d, 1e-3);
+      EXPECT_EQ(f.IsClose(i), d < config.CloseDepth());
+      close += f.IsClose(i);
+      const Eigen::Vector3d p = f.UnprojectKeypoint(i, config.camera);
+      EXPECT_NEAR(p.z(), d, 1e-6);
+      const Eigen::Vector2d reproj = config.camera.Project(p);
+      EXPECT_NEAR(reproj.x(), kp.pt.x, 1e-2);
+    } else {
+      EXPECT_LE(f.depth[i], 0.0f);
+      EXPECT_FALSE(f.HasDepth(i));
+      EXPECT_EQ(f.u_right[i], -1.0f);
+    }
+    const KeypointData data = f.ToKeypointData(i);
+    EXPECT_EQ(data.u, ku.pt.x);
+    EXPECT_EQ(data.octave, ku.octave);
+    EXPECT_EQ(data.depth, d > 0 ? d : -1.0f);
+  }
+  // fr1 has real distortion (corners move by several pixels) and mostly valid depth.
+  EXPECT_GT(max_shift, 3.0);
+  EXPECT_GT(with_depth, static_cast<int>(f.size() * 6 / 10));
+  EXPECT_GT(close, 100);
+
+  // The whole per-frame front end as the tracker calls it (extraction, undistortion,
+  // depth, grid), timed over a few frames.
+  std::vector<double> wall, cpu;
+  for (size_t frame = 0; frame < 150; frame += 15) {
+    const cv::Mat g = ToGray(seq.LoadColor(frame), false);
+    const cv::Mat dm = seq.LoadDepth(frame, config.depth_map_factor);
+    for (int rep = 0; rep < 3; ++rep) {
+      const double cpu0 = test::ProcessCpuMs();
+      const auto t0 = std::chrono::steady_clock::now();
+      const FrameFeatures ff = ExtractFrameFeatures(g, dm, config.camera, config);
+      wall.push_back(MillisecondsSince(t0));
+      cpu.push_back(test::ProcessCpuMs() - cpu0);
+      ASSERT_GE(ff.size(), 950u);
+    }
+  }
+  std::printf("[ timing ] ExtractFrameFeatures 640x480 (fr1, with distortion + depth): CPU median %.2f ms, "
+              "wall median %.2f ms\n",
+              Percentile(cpu, 0.5), Percentile(wall, 0.5));
+}
+
+TEST(FrameFeatures, FeaturesInAreaEqualsBruteForce) {
+  PinholeCamera camera;
+  camera.fx = camera.fy = 500;
+  camera.cx = 319.5;
+  camera.cy = 239.5;
+  camera.k1 = -0.2;  // barrel distortion: undistorted bounds exceed the image
+  camera.k2 = 0.05;
+  camera.width = 640;
+  camera.height = 480;
+  SystemConfig config;
+  config.camera = camera;
+  FrameFeatureExtractor extractor(camera, config);
+  const FrameFeatures f = extractor.Extract(test::SyntheticTexture(640, 480, 21), cv::Mat());
+  ASSERT_GT(f.size(), 900u);
+  EXPECT_EQ(f.grid.cols(), 64);
+  EXPECT_EQ(f.grid.rows(), 48);
+
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> ux(f.bounds.min_x - 60, f.bounds.max_x + 60);
+  std::uniform_real_distribution<float> uy(f.bounds.min_y - 60, f.bounds.max_y + 60);
+  std::uniform_real_distribution<float> ur(0.5f, 80.0f);
+  std::uniform_int_distribution<int> level(-1, 7);
+  size_t total_found = 0;
+  for (int q = 0; q < 2000; ++q) {
+    const float x = ux(rng), y = uy(rng), r = ur(rng);
+    int min_level = level(rng), max_level = level(rng);
+    if (q % 3 == 0) min_level = max_level = -1;
+    std::vector<int> expected;
+    for (size_t i = 0; i < f.size(); ++i) {
+      const cv::KeyPoint& kp = f.keypoints_undistorted[i];
+      if (min_level > 0 && kp.octave < min_level) continue;
+      if (max_level >= 0 && kp.octave > max_level) continue;
+      if (std::abs(kp.pt.x - x) < r && std::abs(kp.pt.y - y) < r) expected.push_back(static_cast<int>(i));
+    }
+    ASSERT_EQ(f.FeaturesInArea(x, y, r, min_level, max_level), expected)
+        << "query " << x << " " << y << " r " << r << " levels " << min_level << ".." << max_level;
+    total_found += expected.size();
+  }
+  EXPECT_GT(total_found, 5000u);  // the queries are not trivially empty
+  EXPECT_TRUE(f.FeaturesInArea(std::nanf(""), 10, 10).empty());
+}
+
+TEST(FrameFeatures, RejectsMismatchedDepth) {
+  SystemConfig config;
+  config.camera.fx = config.camera.fy = 500;
+  config.camera.cx = 320;
+  config.camera.cy = 240;
+  config.camera.width = 640;
+  config.camera.height = 480;
+  FrameFeatureExtractor extractor(config.camera, config);
+  const cv::Mat gray = test::SyntheticTexture(640, 480, 2);
+  EXPECT_THROW(extractor.Extract(gray, cv::Mat(480, 640, CV_16UC1, cv::Scalar(0))), InputError);
+  EXPECT_THROW(extractor.Extract(gray, cv::Mat(240, 320, CV_32FC1, cv::Scalar(1))), InputError);
+  // NaN and zero depth are "no depth".
+  cv::Mat depth(480, 640, CV_32FC1, cv::Scalar(std::nanf("")));
+  depth(cv::Rect(0, 0, 320, 480)).setTo(0.0f);
+  const FrameFeatures f = extractor.Extract(gray, depth);
+  for (size_t i = 0; i < f.size(); ++i) EXPECT_FALSE(f.HasDepth(i));
+}
+
+TEST(FrameFeatures, ToGrayHonoursChannelOrder) {
+  cv::Mat bgr(2, 2, CV_8UC3, cv::Scalar(255, 0, 0));  // pure blue in BGR
+  EXPECT_EQ(ToGray(bgr, false).at<uchar>(0, 0), 29);   // 0.114 * 255
+  EXPECT_EQ(ToGray(bgr, true).at<uchar>(0, 0), 76);    // read as red: 0.299 * 255
+  const cv::Mat gray(2, 2, CV_8UC1, cv::Scalar(9));
+  EXPECT_EQ(ToGray(gray, true).data, gray.data);
+}
+
+}  // namespace
+}  // namespace voom
