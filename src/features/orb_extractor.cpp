@@ -12,6 +12,10 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "orb_pattern.h"
 #include "voom/core/error.h"
 #include "voom/core/timing.h"
@@ -116,27 +120,78 @@ float OrbOrientation(const cv::Mat& image, cv::Point pixel) {
   return cv::fastAtan2(static_cast<float>(m01), static_cast<float>(m10));
 }
 
+namespace {
+
+// The pattern as floats, split into first and second points of each test, for the
+// vectorised steering below.
+struct SplitPattern {
+  alignas(16) float x1[256], y1[256], x2[256], y2[256];
+  SplitPattern() {
+    for (int i = 0; i < 256; ++i) {
+      x1[i] = static_cast<float>(internal::kOrbPattern[4 * i + 0]);
+      y1[i] = static_cast<float>(internal::kOrbPattern[4 * i + 1]);
+      x2[i] = static_cast<float>(internal::kOrbPattern[4 * i + 2]);
+      y2[i] = static_cast<float>(internal::kOrbPattern[4 * i + 3]);
+    }
+  }
+};
+
+const SplitPattern& Pattern() {
+  static const SplitPattern pattern;
+  return pattern;
+}
+
+}  // namespace
+
 Descriptor OrbDescriptor(const cv::Mat& blurred, cv::Point pixel, float angle_deg) {
-  // Same float arithmetic as OpenCV so that descriptors are bit-compatible.
+  // Same float arithmetic as OpenCV (x' = x cos - y sin, y' = x sin + y cos, rounded to
+  // nearest even) so that descriptors are bit-compatible.
   const float angle = angle_deg * static_cast<float>(CV_PI / 180.0);
   const float a = std::cos(angle), b = std::sin(angle);
   const uchar* center = blurred.ptr<uchar>(pixel.y) + pixel.x;
   const int step = static_cast<int>(blurred.step);
-  auto sample = [&](const int* p) {
-    const float x = p[0] * a - p[1] * b;
-    const float y = p[0] * b + p[1] * a;
-    return center[cvRound(y) * step + cvRound(x)];
+  const SplitPattern& p = Pattern();
+  alignas(16) uint8_t first[256], second[256];
+#if defined(__SSE2__)
+  // Four tests at a time: steer, round, and form the byte offset in float (exact: the
+  // offsets are small integers), then gather the samples.
+  const __m128 va = _mm_set1_ps(a), vb = _mm_set1_ps(b), vstep = _mm_set1_ps(static_cast<float>(step));
+  auto offsets = [&](const float* xs, const float* ys, int i) {
+    const __m128 x = _mm_load_ps(xs + i), y = _mm_load_ps(ys + i);
+    const __m128 rx = _mm_cvtepi32_ps(_mm_cvtps_epi32(_mm_sub_ps(_mm_mul_ps(x, va), _mm_mul_ps(y, vb))));
+    const __m128 ry = _mm_cvtepi32_ps(_mm_cvtps_epi32(_mm_add_ps(_mm_mul_ps(x, vb), _mm_mul_ps(y, va))));
+    return _mm_cvtps_epi32(_mm_add_ps(_mm_mul_ps(ry, vstep), rx));
   };
-  Descriptor d{};
-  const int* pattern = internal::kOrbPattern;
-  for (int byte = 0; byte < 32; ++byte) {
-    int value = 0;
-    for (int bit = 0; bit < 8; ++bit, pattern += 4) {
-      value |= (sample(pattern) < sample(pattern + 2)) << bit;
+  for (int i = 0; i < 256; i += 4) {
+    alignas(16) int o1[4], o2[4];
+    _mm_store_si128(reinterpret_cast<__m128i*>(o1), offsets(p.x1, p.y1, i));
+    _mm_store_si128(reinterpret_cast<__m128i*>(o2), offsets(p.x2, p.y2, i));
+    for (int k = 0; k < 4; ++k) {
+      first[i + k] = center[o1[k]];
+      second[i + k] = center[o2[k]];
     }
-    d[byte] = static_cast<uint8_t>(value);
+  }
+  // bit = first < second, 16 tests per movemask; bit order matches byte-wise packing
+  // (test 8 j + i is bit i of byte j).
+  Descriptor d{};
+  const __m128i flip = _mm_set1_epi8(static_cast<char>(0x80));  // unsigned compare via signed
+  for (int i = 0; i < 256; i += 16) {
+    const __m128i f = _mm_xor_si128(_mm_load_si128(reinterpret_cast<const __m128i*>(first + i)), flip);
+    const __m128i s = _mm_xor_si128(_mm_load_si128(reinterpret_cast<const __m128i*>(second + i)), flip);
+    const int mask = _mm_movemask_epi8(_mm_cmplt_epi8(f, s));
+    d[i / 8] = static_cast<uint8_t>(mask & 0xff);
+    d[i / 8 + 1] = static_cast<uint8_t>(mask >> 8);
   }
   return d;
+#else
+  for (int i = 0; i < 256; ++i) {
+    first[i] = center[cvRound(p.x1[i] * b + p.y1[i] * a) * step + cvRound(p.x1[i] * a - p.y1[i] * b)];
+    second[i] = center[cvRound(p.x2[i] * b + p.y2[i] * a) * step + cvRound(p.x2[i] * a - p.y2[i] * b)];
+  }
+  Descriptor d{};
+  for (int i = 0; i < 256; ++i) d[i / 8] |= static_cast<uint8_t>((first[i] < second[i]) << (i % 8));
+  return d;
+#endif
 }
 
 namespace {
@@ -268,6 +323,7 @@ OrbExtractor::OrbExtractor(const OrbOptions& options) : options_(options) {
   scales_ = ScalePyramid::Make(options.num_levels, options.scale_factor);
   features_per_level_ = FeaturesPerLevel(options.num_features, options.num_levels, options.scale_factor);
   pyramid_.resize(options.num_levels);
+  blurred_.resize(options.num_levels);
 }
 
 void OrbExtractor::BuildPyramid(const cv::Mat& gray) {
@@ -369,13 +425,14 @@ void OrbExtractor::Extract(const cv::Mat& gray, std::vector<cv::KeyPoint>* keypo
     timing_.orientation_ms += MillisecondsSince(t);
 
     t = Clock::now();
-    cv::GaussianBlur(image, blurred_, cv::Size(7, 7), 2, 2, cv::BORDER_REFLECT_101);
+    cv::Mat& blurred = blurred_[level];  // one buffer per level: no reallocation per frame
+    cv::GaussianBlur(image, blurred, cv::Size(7, 7), 2, 2, cv::BORDER_REFLECT_101);
     timing_.blur_ms += MillisecondsSince(t);
 
     t = Clock::now();
     for (size_t k = first; k < keypoints->size(); ++k) {
       cv::KeyPoint& kp = (*keypoints)[k];
-      descriptors->push_back(OrbDescriptor(blurred_, cv::Point(cvRound(kp.pt.x), cvRound(kp.pt.y)), kp.angle));
+      descriptors->push_back(OrbDescriptor(blurred, cv::Point(cvRound(kp.pt.x), cvRound(kp.pt.y)), kp.angle));
       if (level > 0) {
         kp.pt.x = (kp.pt.x + 0.5f) * sx - 0.5f;
         kp.pt.y = (kp.pt.y + 0.5f) * sy - 0.5f;

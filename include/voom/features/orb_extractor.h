@@ -94,7 +94,7 @@ class OrbExtractor {
   ScalePyramid scales_;
   std::vector<int> features_per_level_;
   std::vector<cv::Mat> pyramid_;
-  cv::Mat blurred_;
+  std::vector<cv::Mat> blurred_;
   std::vector<cv::KeyPoint> corners_, cell_corners_;
   std::vector<char> cell_has_strict_;
   std::vector<int> order_;
