@@ -40,7 +40,8 @@ void AddSynthCommand(CLI::App& app, CommandAction& action) {
   sub->add_option("--out", args->out, "Output sequence folder")->required();
   sub->add_option("--preset", args->preset, "easy | hard")->default_val("easy");
   auto* frames = sub->add_option("--frames", args->frames, "Number of frames (default: preset's)");
-  sub->add_option("--seed", args->seed, "Random seed (scene jitter, textures, hand shake, noise)")->default_val(1);
+  sub->add_option("--seed", args->seed, "Random seed (scene jitter, textures, hand shake, noise)")
+      ->default_val(1);
   sub->add_option("--width", args->width, "Image width (intrinsics scale with it)")->default_val(640);
   sub->add_option("--height", args->height, "Image height")->default_val(480);
   sub->add_option("--threads", args->threads, "Ray-casting threads (0 = all cores)")->default_val(0);
@@ -55,7 +56,8 @@ void AddSynthCommand(CLI::App& app, CommandAction& action) {
   auto* pixels = sub->add_option("--min-pixels", args->min_pixels,
                                  "Smallest visible mask (px) that is detected (default 150)");
   auto* exact = sub->add_flag("--exact-depth", args->exact_depth, "No depth noise, whatever the preset");
-  auto* noisy = sub->add_flag("--noisy-depth", args->noisy_depth, "Kinect-like depth noise, whatever the preset");
+  auto* noisy =
+      sub->add_flag("--noisy-depth", args->noisy_depth, "Kinect-like depth noise, whatever the preset");
   exact->excludes(noisy);
 
   sub->callback([&action, args, frames, jitter, miss, fp, flip, smin, smax, fmin, fmax, pixels] {

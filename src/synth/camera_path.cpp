@@ -11,7 +11,7 @@ namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
 constexpr double kHalfPi = 1.5707963267948966;
-constexpr double kEasyPeriod = 6.0;    // s per loop
+constexpr double kEasyPeriod = 6.0;      // s per loop
 constexpr double kHardOrbitRate = 0.30;  // rad/s of azimuth
 
 // A sum of sinusoids with seed-dependent phases: smooth (all derivatives bounded by
@@ -46,10 +46,8 @@ ShakeSet MakeShakes(Preset preset, uint64_t seed) {
   Rng rng(HashCombine(seed, 0xca3e7a, uint64_t(preset)));
   ShakeSet s;
   const double g = preset == Preset::kHard ? 1.8 : 1.0;  // hand-shake gain
-  for (int i = 0; i < 3; ++i)
-    s.position[i] = MakeShake(rng, 0.010 * g, 0.006 * g, 0.003 * g, 0.45, 1.1, 2.1);
-  for (int i = 0; i < 3; ++i)
-    s.target[i] = MakeShake(rng, 0.035 * g, 0.015 * g, 0.006 * g, 0.21, 0.6, 1.4);
+  for (int i = 0; i < 3; ++i) s.position[i] = MakeShake(rng, 0.010 * g, 0.006 * g, 0.003 * g, 0.45, 1.1, 2.1);
+  for (int i = 0; i < 3; ++i) s.target[i] = MakeShake(rng, 0.035 * g, 0.015 * g, 0.006 * g, 0.21, 0.6, 1.4);
   s.roll = MakeShake(rng, 0.04 * g, 0.02 * g, 0.006 * g, 0.17, 0.45, 1.2);
   return s;
 }
@@ -77,9 +75,7 @@ Preset ParsePreset(const std::string& name) {
 
 const char* PresetName(Preset preset) { return preset == Preset::kHard ? "hard" : "easy"; }
 
-double PathPeriod(Preset preset) {
-  return preset == Preset::kHard ? kTwoPi / kHardOrbitRate : kEasyPeriod;
-}
+double PathPeriod(Preset preset) { return preset == Preset::kHard ? kTwoPi / kHardOrbitRate : kEasyPeriod; }
 
 Rigid3 CameraPose(Preset preset, uint64_t seed, double t) {
   // Shakes depend only on (preset, seed); rebuilding them per call keeps this a pure

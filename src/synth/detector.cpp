@@ -3,9 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <string>
-
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 #include "random.h"
 #include "voom/core/coco.h"
@@ -143,8 +142,8 @@ std::vector<InstanceDetection> DetectInstances(const cv::Mat& instances, const S
 
 std::vector<Detection> ApplyDetectionNoise(const std::vector<InstanceDetection>& truth,
                                            const DetectionNoiseOptions& noise,
-                                           const std::vector<int>& flip_categories, int width,
-                                           int height, uint64_t seed, int frame_index) {
+                                           const std::vector<int>& flip_categories, int width, int height,
+                                           uint64_t seed, int frame_index) {
   Rng rng(HashCombine(seed, 0xde7ec7, uint64_t(frame_index)));
   std::vector<Detection> out;
   for (const InstanceDetection& inst : truth) {
@@ -160,7 +159,8 @@ std::vector<Detection> ApplyDetectionNoise(const std::vector<InstanceDetection>&
     if (flip_draw < noise.class_flip_rate) {
       std::vector<int> others;
       for (int c : flip_categories)
-        if (c != d.category_id && std::find(others.begin(), others.end(), c) == others.end()) others.push_back(c);
+        if (c != d.category_id && std::find(others.begin(), others.end(), c) == others.end())
+          others.push_back(c);
       if (others.empty()) {
         for (int c = 0; c < kNumCocoCategories; ++c)
           if (c != d.category_id) others.push_back(c);
@@ -209,7 +209,8 @@ std::vector<Detection> ApplyDetectionNoise(const std::vector<InstanceDetection>&
     d.score = rng.Uniform(noise.fp_score_min, noise.fp_score_max);
     out.push_back(d);
   }
-  std::stable_sort(out.begin(), out.end(), [](const Detection& a, const Detection& b) { return a.score > b.score; });
+  std::stable_sort(out.begin(), out.end(),
+                   [](const Detection& a, const Detection& b) { return a.score > b.score; });
   return out;
 }
 

@@ -6,10 +6,9 @@
 #include <filesystem>
 #include <future>
 #include <iomanip>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <thread>
-
-#include <opencv2/imgcodecs.hpp>
 
 #include "random.h"
 #include "voom/core/atomic_file.h"
@@ -146,8 +145,8 @@ SynthReport GenerateSequence(const SynthOptions& options) {
   EnsureDirectory(out + "/rgb");
   EnsureDirectory(out + "/depth");
 
-  const SynthSetup setup =
-      BuildSynthSetup(options.preset, options.seed, options.frames, options.width, options.height, options.fps);
+  const SynthSetup setup = BuildSynthSetup(options.preset, options.seed, options.frames, options.width,
+                                           options.height, options.fps);
   const SystemConfig config = SynthConfig(setup.camera, options.fps);
 
   std::vector<int> categories;
@@ -173,7 +172,7 @@ SynthReport GenerateSequence(const SynthOptions& options) {
     FrameDetections frame_detections;
     frame_detections.file_name = name;
     frame_detections.detections = ApplyDetectionNoise(truth, options.detection, categories, options.width,
-                                                       options.height, options.seed, i);
+                                                      options.height, options.seed, i);
     detections.Add(std::move(frame_detections));
     render_ms.push_back(MillisecondsSince(render_start));
 

@@ -21,9 +21,7 @@ inline uint64_t HashCombine(uint64_t a, uint64_t b) {
   return Mix64(a * 0x9e3779b97f4a7c15ULL + Mix64(b + 0x632be59bd9b4e019ULL));
 }
 
-inline uint64_t HashCombine(uint64_t a, uint64_t b, uint64_t c) {
-  return HashCombine(HashCombine(a, b), c);
-}
+inline uint64_t HashCombine(uint64_t a, uint64_t b, uint64_t c) { return HashCombine(HashCombine(a, b), c); }
 
 // Uniform [0, 1) from the top 53 bits.
 inline double ToUnit(uint64_t bits) { return double(bits >> 11) * (1.0 / 9007199254740992.0); }

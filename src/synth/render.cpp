@@ -3,10 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <opencv2/core.hpp>
 #include <thread>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "random.h"
 #include "texture.h"
@@ -90,8 +89,8 @@ PreparedScene Prepare(const SynthScene& scene, const Eigen::Vector3d& origin_wor
 // Ray-sphere rejection for the ray s d (s > 0) and a sphere at c (origin outside):
 // the closest approach is at s* = (d.c) / (d.d) with squared distance |c|^2 - (d.c)^2/(d.d);
 // the ray misses when that exceeds r^2, or when the sphere is entered beyond `best_s`.
-inline bool SphereMissed(const Eigen::Vector3d& d, double dd, const Eigen::Vector3d& c, double c2,
-                         double r2, double best_s) {
+inline bool SphereMissed(const Eigen::Vector3d& d, double dd, const Eigen::Vector3d& c, double c2, double r2,
+                         double best_s) {
   const double b = d.dot(c);
   if (b <= 0) return true;
   const double slack = r2 * dd - (c2 * dd - b * b);  // (r^2 - h^2) dd
@@ -212,8 +211,8 @@ void CorruptDepth(const cv::Mat& clean, const cv::Mat& incidence_cos, const Dept
 
 }  // namespace
 
-RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera,
-                          const Rigid3& world_from_cam, const RenderOptions& options) {
+RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera, const Rigid3& world_from_cam,
+                          const RenderOptions& options) {
   if (camera.width <= 0 || camera.height <= 0 || !(camera.fx > 0) || !(camera.fy > 0))
     throw ConfigError("synth: camera needs a positive size and focal length");
   if (scene.primitives().empty()) throw ConfigError("synth: empty scene");
@@ -258,8 +257,7 @@ RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera,
       cos_in = std::abs(cos_in);
       const Eigen::Vector3d point_local = hit.prim->origin_local + hit.s * (hit.prim->local_from_world * dir);
       // Metres per pixel on the surface, stretched by the incidence (clamped at ~80 deg).
-      const float footprint =
-          float(hit.s * dir_norm / mean_focal / std::max(cos_in, 0.17));
+      const float footprint = float(hit.s * dir_norm / mean_focal / std::max(cos_in, 0.17));
       const Eigen::Vector3f albedo = SurfaceAlbedo(prim, point_local, hit.normal_local, footprint);
       const float light = Shade(normal);
       color[3 * u + 0] = ToByte(albedo.z() * light);  // BGR
@@ -273,7 +271,8 @@ RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera,
 
   if (options.depth_noise.enabled) {
     cv::Mat noisy;
-    CorruptDepth(frame.depth, incidence_cos, options.depth_noise, options.noise_seed, options.threads, &noisy);
+    CorruptDepth(frame.depth, incidence_cos, options.depth_noise, options.noise_seed, options.threads,
+                 &noisy);
     frame.depth = noisy;
   }
   return frame;

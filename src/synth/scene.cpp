@@ -25,8 +25,8 @@ double IntersectPlaneLocal(const Eigen::Vector3d& o, const Eigen::Vector3d& d, d
 
 // Slab test: the ray is inside the box for s in [max_i s_near_i, min_i s_far_i], with
 // s_near/far_i = (-+h_i - o_i) / d_i. The entry slab gives the face normal.
-double IntersectBoxLocal(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                         const Eigen::Vector3d& half, double min_s, Eigen::Vector3d* normal_local) {
+double IntersectBoxLocal(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& half,
+                         double min_s, Eigen::Vector3d* normal_local) {
   double s_near = -kInf, s_far = kInf;
   int near_axis = -1, far_axis = -1;
   for (int i = 0; i < 3; ++i) {
@@ -72,8 +72,7 @@ double IntersectBoxLocal(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
 // |o' + s d'|^2 = 1  =>  A s^2 + 2 B s + C = 0, A = d'.d', B = o'.d', C = o'.o' - 1.
 // The gradient of x^T diag(1/a^2) x gives the normal x_i / a_i^2.
 double IntersectEllipsoidLocal(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                               const Eigen::Vector3d& axes, double min_s,
-                               Eigen::Vector3d* normal_local) {
+                               const Eigen::Vector3d& axes, double min_s, Eigen::Vector3d* normal_local) {
   const Eigen::Vector3d os = o.cwiseQuotient(axes);
   const Eigen::Vector3d ds = d.cwiseQuotient(axes);
   const double a = ds.squaredNorm();
@@ -199,9 +198,15 @@ RayHit SynthScene::Raycast(const Eigen::Vector3d& origin_world, const Eigen::Vec
     Eigen::Vector3d normal_local;
     double s = -1;
     switch (prim.shape) {
-      case Shape::kPlane: s = IntersectPlaneLocal(o, d, 1e-9, &normal_local); break;
-      case Shape::kBox: s = IntersectBoxLocal(o, d, prim.half_size, 1e-9, &normal_local); break;
-      case Shape::kEllipsoid: s = IntersectEllipsoidLocal(o, d, prim.half_size, 1e-9, &normal_local); break;
+      case Shape::kPlane:
+        s = IntersectPlaneLocal(o, d, 1e-9, &normal_local);
+        break;
+      case Shape::kBox:
+        s = IntersectBoxLocal(o, d, prim.half_size, 1e-9, &normal_local);
+        break;
+      case Shape::kEllipsoid:
+        s = IntersectEllipsoidLocal(o, d, prim.half_size, 1e-9, &normal_local);
+        break;
     }
     if (s > 0 && s < best_s) {
       best_s = s;
@@ -230,8 +235,12 @@ double SynthScene::DistanceToSurface(const Eigen::Vector3d& point_world) const {
       if ((pass == 1) != ellipsoid) continue;
       const Eigen::Vector3d p = prim.world_from_local.Inverse() * point_world;
       switch (prim.shape) {
-        case Shape::kPlane: best = std::min(best, std::abs(p.z())); break;
-        case Shape::kBox: best = std::min(best, DistanceToBoxSurface(p, prim.half_size)); break;
+        case Shape::kPlane:
+          best = std::min(best, std::abs(p.z()));
+          break;
+        case Shape::kBox:
+          best = std::min(best, DistanceToBoxSurface(p, prim.half_size));
+          break;
         case Shape::kEllipsoid: {
           // |p| - max axis <= distance to the surface from outside; skip hopeless ones.
           if (p.norm() - prim.half_size.maxCoeff() >= best) break;
@@ -281,9 +290,9 @@ Rigid3 YawedFrame(double x, double y, double z, double yaw) {
 struct ObjectSpec {
   int category;
   Shape shape;
-  double x, y;             // nominal footprint centre on the table / floor
-  Eigen::Vector3d axes;    // semi-axes, z vertical
-  double yaw_range;        // yaw drawn in [-range, range] (rad) around yaw0
+  double x, y;           // nominal footprint centre on the table / floor
+  Eigen::Vector3d axes;  // semi-axes, z vertical
+  double yaw_range;      // yaw drawn in [-range, range] (rad) around yaw0
   double yaw0;
   bool on_floor;
 };
@@ -295,8 +304,8 @@ SynthScene BuildDefaultScene(uint64_t seed, const RoomLayout& layout) {
   Rng rng(HashCombine(seed, 0x5ce4e));
   auto texture_seed = [&]() { return uint32_t(rng.Next() >> 32); };
 
-  auto add_plane = [&](const std::string& name, const Eigen::Vector3d& point,
-                       const Eigen::Vector3d& normal, TextureStyle style) {
+  auto add_plane = [&](const std::string& name, const Eigen::Vector3d& point, const Eigen::Vector3d& normal,
+                       TextureStyle style) {
     Primitive p;
     p.shape = Shape::kPlane;
     const bool horizontal = std::abs(normal.z()) > 0.5;
@@ -329,8 +338,8 @@ SynthScene BuildDefaultScene(uint64_t seed, const RoomLayout& layout) {
       Primitive leg;
       leg.shape = Shape::kBox;
       const double sx = (i & 1) ? 1 : -1, sy = (i & 2) ? 1 : -1;
-      leg.world_from_local = YawedFrame(sx * (layout.table_half_x - 0.08),
-                                        sy * (layout.table_half_y - 0.07), leg_half_height, 0);
+      leg.world_from_local = YawedFrame(sx * (layout.table_half_x - 0.08), sy * (layout.table_half_y - 0.07),
+                                        leg_half_height, 0);
       leg.half_size = {0.025, 0.025, leg_half_height};
       leg.texture = TextureStyle::kWood;
       leg.texture_seed = texture_seed();
@@ -344,18 +353,18 @@ SynthScene BuildDefaultScene(uint64_t seed, const RoomLayout& layout) {
   // only turn a little (tests check the solids never intersect).
   const double pi = kPi;
   const ObjectSpec specs[] = {
-      {62, Shape::kBox, 0.00, 0.30, {0.32, 0.03, 0.21}, 0.17, 0, false},        // tv
-      {66, Shape::kBox, 0.00, -0.12, {0.21, 0.07, 0.015}, 0.2, 0, false},       // keyboard
-      {64, Shape::kEllipsoid, 0.34, -0.08, {0.05, 0.03, 0.02}, pi, 0, false},   // mouse
-      {63, Shape::kBox, -0.48, -0.05, {0.17, 0.12, 0.012}, 0.7, 0, false},      // laptop
-      {41, Shape::kEllipsoid, 0.55, 0.05, {0.045, 0.045, 0.055}, pi, 0, false}, // cup
-      {41, Shape::kEllipsoid, -0.20, 0.12, {0.04, 0.04, 0.05}, pi, 0, false},   // cup
-      {39, Shape::kEllipsoid, 0.62, 0.28, {0.035, 0.035, 0.12}, pi, 0, false},  // bottle
-      {73, Shape::kBox, 0.47, -0.29, {0.11, 0.075, 0.02}, pi, 0, false},        // book
-      {45, Shape::kEllipsoid, -0.66, -0.33, {0.08, 0.08, 0.035}, pi, 0, false}, // bowl
-      {75, Shape::kEllipsoid, 0.42, 0.22, {0.05, 0.05, 0.11}, pi, 0, false},    // vase
-      {77, Shape::kEllipsoid, -0.50, 0.28, {0.09, 0.07, 0.12}, pi, 0, false},   // teddy bear
-      {56, Shape::kBox, 1.15, -0.30, {0.22, 0.22, 0.45}, 0.3, 0, true},         // chair
+      {62, Shape::kBox, 0.00, 0.30, {0.32, 0.03, 0.21}, 0.17, 0, false},         // tv
+      {66, Shape::kBox, 0.00, -0.12, {0.21, 0.07, 0.015}, 0.2, 0, false},        // keyboard
+      {64, Shape::kEllipsoid, 0.34, -0.08, {0.05, 0.03, 0.02}, pi, 0, false},    // mouse
+      {63, Shape::kBox, -0.48, -0.05, {0.17, 0.12, 0.012}, 0.7, 0, false},       // laptop
+      {41, Shape::kEllipsoid, 0.55, 0.05, {0.045, 0.045, 0.055}, pi, 0, false},  // cup
+      {41, Shape::kEllipsoid, -0.20, 0.12, {0.04, 0.04, 0.05}, pi, 0, false},    // cup
+      {39, Shape::kEllipsoid, 0.62, 0.28, {0.035, 0.035, 0.12}, pi, 0, false},   // bottle
+      {73, Shape::kBox, 0.47, -0.29, {0.11, 0.075, 0.02}, pi, 0, false},         // book
+      {45, Shape::kEllipsoid, -0.66, -0.33, {0.08, 0.08, 0.035}, pi, 0, false},  // bowl
+      {75, Shape::kEllipsoid, 0.42, 0.22, {0.05, 0.05, 0.11}, pi, 0, false},     // vase
+      {77, Shape::kEllipsoid, -0.50, 0.28, {0.09, 0.07, 0.12}, pi, 0, false},    // teddy bear
+      {56, Shape::kBox, 1.15, -0.30, {0.22, 0.22, 0.45}, 0.3, 0, true},          // chair
   };
   for (const ObjectSpec& spec : specs) {
     const double jx = rng.Uniform(-0.015, 0.015);

@@ -188,8 +188,8 @@ Eigen::Vector3f ObjectTexture(float s, float t, float fp, uint32_t seed) {
 
 }  // namespace
 
-Eigen::Vector3f SurfaceAlbedo(const Primitive& primitive, const Eigen::Vector3d& p,
-                              const Eigen::Vector3d& n, float footprint) {
+Eigen::Vector3f SurfaceAlbedo(const Primitive& primitive, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
+                              float footprint) {
   // Texture coordinates (s, t) in metres on the surface.
   float s = 0, t = 0;
   uint32_t seed = primitive.texture_seed;
@@ -223,11 +223,16 @@ Eigen::Vector3f SurfaceAlbedo(const Primitive& primitive, const Eigen::Vector3d&
   s += 37.0f;
   t += 53.0f;
   switch (primitive.texture) {
-    case TextureStyle::kFloorTiles: return FloorTiles(s, t, footprint, seed);
-    case TextureStyle::kWallBricks: return WallBricks(s, t, footprint, seed);
-    case TextureStyle::kCeiling: return Ceiling(s, t, footprint, seed);
-    case TextureStyle::kWood: return Wood(s, t, footprint, seed);
-    case TextureStyle::kObject: return ObjectTexture(s, t, footprint, seed);
+    case TextureStyle::kFloorTiles:
+      return FloorTiles(s, t, footprint, seed);
+    case TextureStyle::kWallBricks:
+      return WallBricks(s, t, footprint, seed);
+    case TextureStyle::kCeiling:
+      return Ceiling(s, t, footprint, seed);
+    case TextureStyle::kWood:
+      return Wood(s, t, footprint, seed);
+    case TextureStyle::kObject:
+      return ObjectTexture(s, t, footprint, seed);
   }
   return Eigen::Vector3f(0.5f, 0.5f, 0.5f);
 }

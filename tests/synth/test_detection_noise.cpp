@@ -1,9 +1,9 @@
 // Detection noise: misses, flips, jitter, false positives, scores.
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "voom/synth/detector.h"
 
@@ -36,7 +36,8 @@ std::vector<InstanceDetection> Truth() {
 
 // Half-extents of an ellipse's bounding box: sqrt(a^2 cos^2 + b^2 sin^2), ...
 Eigen::Vector2d Extents(const Detection& d) {
-  const double a = d.ellipse_w / 2, b = d.ellipse_h / 2, c = std::cos(d.ellipse_theta), s = std::sin(d.ellipse_theta);
+  const double a = d.ellipse_w / 2, b = d.ellipse_h / 2, c = std::cos(d.ellipse_theta),
+               s = std::sin(d.ellipse_theta);
   return {std::sqrt(a * a * c * c + b * b * s * s), std::sqrt(a * a * s * s + b * b * c * c)};
 }
 
@@ -121,7 +122,8 @@ TEST(SynthDetectionNoise, JitterMovesBoxAndEllipseTogether) {
       const Eigen::Vector2d e0 = Extents(t), e1 = Extents(d);
       EXPECT_NEAR(e1.x() / e0.x(), d.BoxWidth() / t.BoxWidth(), 1e-9);
       EXPECT_NEAR(e1.y() / e0.y(), d.BoxHeight() / t.BoxHeight(), 1e-9);
-      EXPECT_NEAR(d.ellipse_cx - 0.5 * (d.x1 + d.x2), (t.ellipse_cx - 0.5 * (t.x1 + t.x2)) * d.BoxWidth() / t.BoxWidth(), 1e-9);
+      EXPECT_NEAR(d.ellipse_cx - 0.5 * (d.x1 + d.x2),
+                  (t.ellipse_cx - 0.5 * (t.x1 + t.x2)) * d.BoxWidth() / t.BoxWidth(), 1e-9);
       EXPECT_GE(d.ellipse_theta, 0);
       EXPECT_LT(d.ellipse_theta, M_PI);
     }

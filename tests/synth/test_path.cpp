@@ -1,9 +1,9 @@
 // Camera paths and presets: speed, rotation rate, revisits, preset differences.
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "support/test_support.h"
 #include "voom/core/error.h"
@@ -63,7 +63,7 @@ TEST(SynthPath, EasyMotionIsModerateAndHandHeld) {
   const Motion m = Measure(path);
   EXPECT_GE(m.mean_speed, 0.3);
   EXPECT_LE(m.mean_speed, 0.6);
-  EXPECT_GE(m.p05_speed, 0.25);   // never stops
+  EXPECT_GE(m.p05_speed, 0.25);  // never stops
   EXPECT_LE(m.p95_speed, 0.65);
   EXPECT_LE(m.max_rotation_deg_s, 30.0);
   EXPECT_GE(m.mean_rotation_deg_s, 5.0);  // it does turn

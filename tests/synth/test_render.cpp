@@ -1,15 +1,15 @@
 // Rendering: depth against the ray caster, determinism, texture richness, detections
 // against projected ground-truth quadrics, Kinect-like depth noise.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <vector>
-
-#include <Eigen/Eigenvalues>
-#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "voom/synth/generator.h"
 
@@ -97,10 +97,12 @@ struct ConicEllipse {
   Eigen::Matrix2d shape;
 };
 
-ConicEllipse ProjectQuadric(const SceneObject& object, const PinholeCamera& camera, const Rigid3& world_from_cam) {
-  Eigen::Matrix4d q_star = Eigen::Vector4d(object.axes.x() * object.axes.x(), object.axes.y() * object.axes.y(),
-                                           object.axes.z() * object.axes.z(), -1.0)
-                               .asDiagonal();
+ConicEllipse ProjectQuadric(const SceneObject& object, const PinholeCamera& camera,
+                            const Rigid3& world_from_cam) {
+  Eigen::Matrix4d q_star =
+      Eigen::Vector4d(object.axes.x() * object.axes.x(), object.axes.y() * object.axes.y(),
+                      object.axes.z() * object.axes.z(), -1.0)
+          .asDiagonal();
   const Eigen::Matrix4d t = object.world_from_object.Matrix();
   q_star = t * q_star * t.transpose();
   const Eigen::Matrix<double, 3, 4> p = camera.K() * world_from_cam.Inverse().Matrix34();
@@ -144,8 +146,10 @@ TEST(SynthDetections, ContourEllipseMatchesProjectedQuadric) {
       // 5%, plus the half pixel by which contour pixel centres sit inside the silhouette.
       EXPECT_NEAR(major, alpha, 0.05 * alpha + 0.6) << "object " << object->id << " frame " << frame;
       EXPECT_NEAR(minor, beta, 0.05 * beta + 0.6) << "object " << object->id << " frame " << frame;
-      max_axis_error = std::max(max_axis_error, std::max(std::abs(major / alpha - 1), std::abs(minor / beta - 1)));
-      max_center_error = std::max(max_center_error, std::hypot(d.ellipse_cx - truth.center.x(), d.ellipse_cy - truth.center.y()));
+      max_axis_error =
+          std::max(max_axis_error, std::max(std::abs(major / alpha - 1), std::abs(minor / beta - 1)));
+      max_center_error = std::max(
+          max_center_error, std::hypot(d.ellipse_cx - truth.center.x(), d.ellipse_cy - truth.center.y()));
       if (alpha > 1.2 * beta) {
         // Width runs along theta (OpenCV RotatedRect); compare the major axis direction.
         const double theta_major = d.ellipse_w >= d.ellipse_h ? d.ellipse_theta : d.ellipse_theta + M_PI / 2;

@@ -1,9 +1,9 @@
 // Scene geometry: analytic intersections, distances to surfaces, the default desk layout.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
 #include <set>
-
-#include <gtest/gtest.h>
 
 #include "voom/synth/scene.h"
 
@@ -100,8 +100,8 @@ TEST(SynthIntersect, PlaneAndDegenerateRays) {
 
 TEST(SynthDistance, BoxIsExact) {
   const Eigen::Vector3d half(0.3, 0.2, 0.1);
-  EXPECT_NEAR(DistanceToBoxSurface({0, 0, 0}, half), 0.1, 1e-15);      // inside: nearest face
-  EXPECT_NEAR(DistanceToBoxSurface({0.5, 0, 0}, half), 0.2, 1e-15);    // facing a face
+  EXPECT_NEAR(DistanceToBoxSurface({0, 0, 0}, half), 0.1, 1e-15);    // inside: nearest face
+  EXPECT_NEAR(DistanceToBoxSurface({0.5, 0, 0}, half), 0.2, 1e-15);  // facing a face
   EXPECT_NEAR(DistanceToBoxSurface({0.6, 0.6, 0}, half), std::hypot(0.3, 0.4), 1e-15);  // edge
   EXPECT_NEAR(DistanceToBoxSurface({0.3, 0.1, 0.05}, half), 0.0, 1e-15);
 }
@@ -177,26 +177,26 @@ TEST(SynthScene, DefaultDeskLayout) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   for (uint64_t seed = 1; seed <= 10; ++seed) {
-   const SynthScene seeded = BuildDefaultScene(seed);
-   for (const auto& a : seeded.objects()) {
-    for (int k = 0; k < 1000; ++k) {
-      Eigen::Vector3d q(unit(rng), unit(rng), unit(rng));
-      if (a.shape == Shape::kBox) {
-        const int axis = k % 3;
-        q[axis] = q[axis] < 0 ? -1 : 1;  // on a face
-      } else {
-        q.normalize();
-      }
-      const Eigen::Vector3d p_world = a.world_from_object * q.cwiseProduct(a.axes);
-      for (const auto& b : seeded.objects()) {
-        if (b.id == a.id) continue;
-        const Eigen::Vector3d p = b.world_from_object.Inverse() * p_world;
-        const bool inside = b.shape == Shape::kBox ? (p.cwiseAbs().array() < b.axes.array()).all()
-                                                   : p.cwiseQuotient(b.axes).squaredNorm() < 1.0;
-        ASSERT_FALSE(inside) << "seed " << seed << ": object " << a.id << " intersects object " << b.id;
+    const SynthScene seeded = BuildDefaultScene(seed);
+    for (const auto& a : seeded.objects()) {
+      for (int k = 0; k < 1000; ++k) {
+        Eigen::Vector3d q(unit(rng), unit(rng), unit(rng));
+        if (a.shape == Shape::kBox) {
+          const int axis = k % 3;
+          q[axis] = q[axis] < 0 ? -1 : 1;  // on a face
+        } else {
+          q.normalize();
+        }
+        const Eigen::Vector3d p_world = a.world_from_object * q.cwiseProduct(a.axes);
+        for (const auto& b : seeded.objects()) {
+          if (b.id == a.id) continue;
+          const Eigen::Vector3d p = b.world_from_object.Inverse() * p_world;
+          const bool inside = b.shape == Shape::kBox ? (p.cwiseAbs().array() < b.axes.array()).all()
+                                                     : p.cwiseQuotient(b.axes).squaredNorm() < 1.0;
+          ASSERT_FALSE(inside) << "seed " << seed << ": object " << a.id << " intersects object " << b.id;
+        }
       }
     }
-   }
   }
   // The seed moves and turns objects, but keeps the layout.
   const SynthScene other = BuildDefaultScene(2);
@@ -204,7 +204,8 @@ TEST(SynthScene, DefaultDeskLayout) {
   double moved = 0;
   for (size_t i = 0; i < scene.objects().size(); ++i) {
     moved = std::max(moved, (other.objects()[i].world_from_object.translation() -
-                             scene.objects()[i].world_from_object.translation()).norm());
+                             scene.objects()[i].world_from_object.translation())
+                                .norm());
     EXPECT_EQ(other.objects()[i].category, scene.objects()[i].category);
   }
   EXPECT_GT(moved, 1e-3);
@@ -221,7 +222,7 @@ TEST(SynthScene, RaycastHitsLieOnSurfacesAndDistanceIsZeroThere) {
                                  std::uniform_real_distribution<double>(-0.45, 0.45)(rng),
                                  std::uniform_real_distribution<double>(0.6, 1.1)(rng));
     const RayHit hit = scene.Raycast(eye, (target - eye) * 3.0);  // unnormalised on purpose
-    ASSERT_TRUE(hit.hit);  // the room is closed
+    ASSERT_TRUE(hit.hit);                                         // the room is closed
     EXPECT_NEAR((hit.point - eye).norm(), hit.distance, 1e-9);
     EXPECT_LT(scene.DistanceToSurface(hit.point), 1e-7);
     EXPECT_NEAR(hit.normal.norm(), 1.0, 1e-9);

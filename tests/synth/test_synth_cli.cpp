@@ -1,11 +1,11 @@
 // `voom synth` end to end: layout, determinism, ground truth consistency, errors.
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
-
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 
 #include "support/test_support.h"
 #include "voom/core/config.h"
@@ -57,7 +57,8 @@ TEST(SynthCli, WritesCompleteTumSequenceConsistentWithGroundTruth) {
   const SynthSetup setup = BuildSynthSetup(Preset::kEasy, 3, 12, 320, 240);
   for (size_t i = 0; i < 12; ++i) {
     EXPECT_NEAR(groundtruth[i].timestamp, sequence.entry(i).rgb_time, 1e-6);
-    EXPECT_LT((groundtruth[i].world_from_cam.translation() - setup.trajectory[i].world_from_cam.translation()).norm(),
+    EXPECT_LT((groundtruth[i].world_from_cam.translation() - setup.trajectory[i].world_from_cam.translation())
+                  .norm(),
               1e-6);
   }
 
@@ -71,7 +72,8 @@ TEST(SynthCli, WritesCompleteTumSequenceConsistentWithGroundTruth) {
     for (int u = 2; u < 320; u += 13) {
       const Eigen::Vector3d dir_cam((u - config.camera.cx) / config.camera.fx,
                                     (v - config.camera.cy) / config.camera.fy, 1.0);
-      const RayHit hit = setup.scene.Raycast(world_from_cam.translation(), world_from_cam.rotation() * dir_cam);
+      const RayHit hit =
+          setup.scene.Raycast(world_from_cam.translation(), world_from_cam.rotation() * dir_cam);
       ASSERT_TRUE(hit.hit);
       const double z = hit.distance / dir_cam.norm();
       // Rounded to 1/5000 m; the pose went through 9 significant digits.
@@ -119,7 +121,8 @@ TEST(SynthCli, OptionsOverridePresetNoise) {
   // --exact-depth: depth equals the exact rendering at the ground-truth pose.
   const SynthSetup setup = BuildSynthSetup(Preset::kHard, 1, 12, 320, 240);
   RenderOptions options;
-  const RenderedFrame frame = RenderFrame(setup.scene, setup.camera, setup.trajectory[7].world_from_cam, options);
+  const RenderedFrame frame =
+      RenderFrame(setup.scene, setup.camera, setup.trajectory[7].world_from_cam, options);
   const TumSequence sequence = TumSequence::Open(out);
   const cv::Mat depth16 = cv::imread(sequence.DepthPath(7), cv::IMREAD_UNCHANGED);
   const cv::Mat expected = DepthToU16(frame.depth, 5000);

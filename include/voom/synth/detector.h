@@ -3,9 +3,8 @@
 // instance-id mask, the largest outer contour of each visible instance gives the ellipse
 // (cv::fitEllipse) and the box (its bounding rectangle); then controllable noise.
 #include <cstdint>
-#include <vector>
-
 #include <opencv2/core/mat.hpp>
+#include <vector>
 
 #include "voom/io/detections.h"
 #include "voom/synth/scene.h"
@@ -13,13 +12,13 @@
 namespace voom::synth {
 
 struct DetectionNoiseOptions {
-  double box_jitter_px = 0.0;       // sigma (px) of each box edge; the ellipse follows the box
-  double miss_rate = 0.0;           // probability of dropping a true detection
-  double false_positives = 0.0;     // mean number of false positives per frame (Poisson)
-  double class_flip_rate = 0.0;     // probability of reporting another category
+  double box_jitter_px = 0.0;                      // sigma (px) of each box edge; the ellipse follows the box
+  double miss_rate = 0.0;                          // probability of dropping a true detection
+  double false_positives = 0.0;                    // mean number of false positives per frame (Poisson)
+  double class_flip_rate = 0.0;                    // probability of reporting another category
   double score_min = 0.5, score_max = 0.95;        // true detections, uniform
   double fp_score_min = 0.1, fp_score_max = 0.45;  // false positives, uniform
-  int min_visible_pixels = 150;     // instances with a smaller visible mask are not detected
+  int min_visible_pixels = 150;                    // instances with a smaller visible mask are not detected
   // Throws ConfigError naming the option.
   void Check() const;
 };
@@ -43,7 +42,7 @@ std::vector<InstanceDetection> DetectInstances(const cv::Mat& instances, const S
 // detection. Deterministic in (seed, frame_index). Output sorted by decreasing score.
 std::vector<Detection> ApplyDetectionNoise(const std::vector<InstanceDetection>& truth,
                                            const DetectionNoiseOptions& noise,
-                                           const std::vector<int>& flip_categories, int width,
-                                           int height, uint64_t seed, int frame_index);
+                                           const std::vector<int>& flip_categories, int width, int height,
+                                           uint64_t seed, int frame_index);
 
 }  // namespace voom::synth

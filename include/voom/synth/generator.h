@@ -18,13 +18,13 @@ namespace voom::synth {
 struct SynthOptions {
   std::string out_dir;
   Preset preset = Preset::kEasy;
-  int frames = 300;           // easy 300 (10 s), hard 900 (30 s)
+  int frames = 300;  // easy 300 (10 s), hard 900 (30 s)
   uint64_t seed = 1;
   int width = 640, height = 480;
-  int threads = 0;            // 0 = std::thread::hardware_concurrency()
+  int threads = 0;  // 0 = std::thread::hardware_concurrency()
   double fps = 30.0;
-  DepthNoiseOptions depth_noise;     // hard: Kinect-like noise on
-  DetectionNoiseOptions detection;   // see PresetOptions for the per-preset values
+  DepthNoiseOptions depth_noise;    // hard: Kinect-like noise on
+  DetectionNoiseOptions detection;  // see PresetOptions for the per-preset values
   // Throws ConfigError naming the option.
   void Check() const;
 };
@@ -52,16 +52,16 @@ struct SynthSetup {
   PinholeCamera camera;
   std::vector<StampedPose> trajectory;  // world_from_cam per frame
 };
-SynthSetup BuildSynthSetup(Preset preset, uint64_t seed, int frames, int width = 640,
-                           int height = 480, double fps = 30.0);
+SynthSetup BuildSynthSetup(Preset preset, uint64_t seed, int frames, int width = 640, int height = 480,
+                           double fps = 30.0);
 
 struct SynthReport {
   int frames = 0;
   size_t detections = 0;
-  double seconds = 0;          // wall time of the whole generation
+  double seconds = 0;  // wall time of the whole generation
   double frames_per_second = 0;
-  double render_ms_median = 0; // ray casting per frame
-  double write_ms_median = 0;  // PNG encoding + writing per frame
+  double render_ms_median = 0;  // ray casting per frame
+  double write_ms_median = 0;   // PNG encoding + writing per frame
 };
 
 // Writes the sequence to options.out_dir: rgb/, depth/, groundtruth.txt, camera.yaml,

@@ -3,7 +3,6 @@
 // Every pixel is a pure function of (scene, camera, pose, options, pixel), so the result
 // is identical for any thread count.
 #include <cstdint>
-
 #include <opencv2/core/mat.hpp>
 
 #include "voom/core/camera.h"
@@ -15,18 +14,18 @@ namespace voom::synth {
 // Kinect-like depth corruption (hard preset).
 struct DepthNoiseOptions {
   bool enabled = false;
-  double baseline_fx = 40.0;        // fx * baseline (m px) of the disparity model
-  double disparity_sigma = 0.06;    // px; gives sigma_z = sigma_d z^2 / (fx b) ~ 1.5 mm z^2
-  double disparity_step = 0.125;    // px; Kinect disparities come in 1/8 px steps
+  double baseline_fx = 40.0;                // fx * baseline (m px) of the disparity model
+  double disparity_sigma = 0.06;            // px; gives sigma_z = sigma_d z^2 / (fx b) ~ 1.5 mm z^2
+  double disparity_step = 0.125;            // px; Kinect disparities come in 1/8 px steps
   double min_depth = 0.5, max_depth = 4.5;  // m; outside: no reading
-  double grazing_cos = 0.2;         // |cos(incidence)| below this: no reading
-  double edge_jump = 0.04;          // relative depth jump to a 4-neighbour marking an edge
-  double edge_dropout = 0.6;        // probability of losing an edge pixel
-  double random_dropout = 0.005;    // probability of losing any pixel
+  double grazing_cos = 0.2;                 // |cos(incidence)| below this: no reading
+  double edge_jump = 0.04;                  // relative depth jump to a 4-neighbour marking an edge
+  double edge_dropout = 0.6;                // probability of losing an edge pixel
+  double random_dropout = 0.005;            // probability of losing any pixel
 };
 
 struct RenderOptions {
-  int threads = 1;          // row bands are split over this many std::threads
+  int threads = 1;  // row bands are split over this many std::threads
   DepthNoiseOptions depth_noise;
   uint64_t noise_seed = 0;  // seed of the depth noise; combine the frame index into it
 };
@@ -39,8 +38,8 @@ struct RenderedFrame {
 
 // Renders the view of a camera without distortion (distortion coefficients are ignored).
 // Pixel (u, v) looks along K^-1 (u, v, 1) with the origin at the top-left pixel centre.
-RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera,
-                          const Rigid3& world_from_cam, const RenderOptions& options);
+RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera, const Rigid3& world_from_cam,
+                          const RenderOptions& options);
 
 // Depth in metres -> 16-bit PNG values round(z * factor), 0 stays 0, clamped to 65535.
 cv::Mat DepthToU16(const cv::Mat& depth_m, double factor);

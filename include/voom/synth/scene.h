@@ -2,11 +2,10 @@
 // Synthetic scene: a closed room (floor, four walls, ceiling), a table and object
 // instances, all analytic primitives (infinite planes, oriented boxes, ellipsoids).
 // World frame: metres, z up, floor at z = 0, table centred over the origin.
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "voom/core/rigid3.h"
 #include "voom/io/object_file.h"
@@ -32,19 +31,19 @@ struct Primitive {
 };
 
 struct SceneObject {
-  int id = 0;            // >= 1, also the value in the instance mask
-  int category = 0;      // COCO index 0..79
+  int id = 0;        // >= 1, also the value in the instance mask
+  int category = 0;  // COCO index 0..79
   Shape shape = Shape::kBox;
   Rigid3 world_from_object;
   Eigen::Vector3d axes = Eigen::Vector3d::Ones();  // semi-axes / half-extents, metres
-  int primitive = -1;    // index into SynthScene::primitives()
+  int primitive = -1;                              // index into SynthScene::primitives()
 };
 
 struct RayHit {
   bool hit = false;
-  double distance = 0;        // along the unit ray direction, metres
+  double distance = 0;  // along the unit ray direction, metres
   int primitive = -1;
-  int object_id = 0;          // 0 = not an object (room, table)
+  int object_id = 0;                                 // 0 = not an object (room, table)
   Eigen::Vector3d point = Eigen::Vector3d::Zero();   // world
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // world, unit, facing the ray origin
 };
@@ -54,8 +53,8 @@ class SynthScene {
   // Adds a primitive; returns its index.
   int AddPrimitive(Primitive primitive);
   // Adds an object instance (box or ellipsoid) and its primitive; returns the object id.
-  int AddObject(int category, Shape shape, const Rigid3& world_from_object,
-                const Eigen::Vector3d& axes, uint32_t texture_seed);
+  int AddObject(int category, Shape shape, const Rigid3& world_from_object, const Eigen::Vector3d& axes,
+                uint32_t texture_seed);
 
   const std::vector<Primitive>& primitives() const { return primitives_; }
   const std::vector<SceneObject>& objects() const { return objects_; }
@@ -83,11 +82,10 @@ class SynthScene {
 // value for no hit. The local normal (not normalised) is written to `normal_local`.
 double IntersectPlaneLocal(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double min_s,
                            Eigen::Vector3d* normal_local);
-double IntersectBoxLocal(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                         const Eigen::Vector3d& half, double min_s, Eigen::Vector3d* normal_local);
+double IntersectBoxLocal(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& half,
+                         double min_s, Eigen::Vector3d* normal_local);
 double IntersectEllipsoidLocal(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                               const Eigen::Vector3d& axes, double min_s,
-                               Eigen::Vector3d* normal_local);
+                               const Eigen::Vector3d& axes, double min_s, Eigen::Vector3d* normal_local);
 
 // Unsigned distances to primitive surfaces, point in the local frame.
 double DistanceToBoxSurface(const Eigen::Vector3d& p, const Eigen::Vector3d& half);
@@ -95,9 +93,9 @@ double DistanceToEllipsoidSurface(const Eigen::Vector3d& p, const Eigen::Vector3
 
 // Room and table dimensions of the default scene.
 struct RoomLayout {
-  double half_x = 3.0, half_y = 3.0, height = 2.7;   // room interior
-  double table_half_x = 0.8, table_half_y = 0.45;    // table top footprint
-  double table_height = 0.75;                        // top surface height
+  double half_x = 3.0, half_y = 3.0, height = 2.7;  // room interior
+  double table_half_x = 0.8, table_half_y = 0.45;   // table top footprint
+  double table_height = 0.75;                       // top surface height
   double table_thickness = 0.04;
 };
 
