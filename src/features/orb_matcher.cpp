@@ -106,6 +106,43 @@ std::vector<bool> RotationConsistent(const std::vector<float>& angle_differences
   return keep;
 }
 
+void SetFrameToFrameLevels(ProjectionCandidate* candidate, int last_level, double forward_motion, double baseline) {
+  candidate->level = last_level;
+  if (forward_motion > baseline) {
+    // Closer to the scene: the structure grows, so it is found at a coarser level.
+    candidate->min_level = last_level;
+    candidate->max_level = -1;
+  } else if (-forward_motion > baseline) {
+    candidate->min_level = 0;
+    candidate->max_level = last_level;
+  } else {
+    candidate->min_level = last_level - 1;
+    candidate->max_level = last_level + 1;
+  }
+}
+
+int MostDistinctiveDescriptor(const std::vector<Descriptor>& descriptors) {
+  const int n = static_cast<int>(descriptors.size());
+  if (n == 0) return -1;
+  std::vector<int> distances(n * n, 0);
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) distances[i * n + j] = distances[j * n + i] = HammingDistance(descriptors[i], descriptors[j]);
+  }
+  int best = 0, best_median = kNoDistance;
+  std::vector<int> row(n);
+  for (int i = 0; i < n; ++i) {
+    std::copy(distances.begin() + i * n, distances.begin() + (i + 1) * n, row.begin());
+    // Median of the row including the zero self-distance, as ORB-SLAM2.
+    std::nth_element(row.begin(), row.begin() + (n - 1) / 2, row.end());
+    const int median = row[(n - 1) / 2];
+    if (median < best_median) {
+      best_median = median;
+      best = i;
+    }
+  }
+  return best;
+}
+
 ProjectionSearchOptions ProjectionSearchOptions::FrameToFrame(const TrackingOptions& t) {
   ProjectionSearchOptions o;
   o.max_distance = t.match_threshold_high;

@@ -78,6 +78,45 @@ TEST(OrbMatcher, PredictScaleLevel) {
   EXPECT_EQ(PredictScaleLevel(0.0f, 2.0f, s), 0);
 }
 
+TEST(OrbMatcher, FrameToFrameLevelsFollowMotion) {
+  ProjectionCandidate c;
+  SetFrameToFrameLevels(&c, 3, 0.2, 0.077);  // forward by more than the baseline
+  EXPECT_EQ(c.level, 3);
+  EXPECT_EQ(c.min_level, 3);
+  EXPECT_EQ(c.max_level, -1);
+  SetFrameToFrameLevels(&c, 3, -0.2, 0.077);
+  EXPECT_EQ(c.min_level, 0);
+  EXPECT_EQ(c.max_level, 3);
+  SetFrameToFrameLevels(&c, 3, 0.01, 0.077);
+  EXPECT_EQ(c.min_level, 2);
+  EXPECT_EQ(c.max_level, 4);
+}
+
+TEST(OrbMatcher, MostDistinctiveDescriptorIsTheMedoid) {
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> byte(0, 255), bit(0, 255);
+  Descriptor centre;
+  for (auto& b : centre) b = static_cast<uint8_t>(byte(rng));
+  // Noisy copies of a centre plus two outliers; the copy with the fewest flips wins.
+  std::vector<Descriptor> d;
+  for (int k = 0; k < 7; ++k) {
+    Descriptor x = centre;
+    for (int f = 0; f < (k == 4 ? 1 : 10 + k); ++f) {
+      const int b = bit(rng);
+      x[b / 8] ^= static_cast<uint8_t>(1 << (b % 8));
+    }
+    d.push_back(x);
+  }
+  for (int k = 0; k < 2; ++k) {
+    Descriptor x;
+    for (auto& b : x) b = static_cast<uint8_t>(byte(rng));
+    d.push_back(x);
+  }
+  EXPECT_EQ(MostDistinctiveDescriptor(d), 4);
+  EXPECT_EQ(MostDistinctiveDescriptor({}), -1);
+  EXPECT_EQ(MostDistinctiveDescriptor({centre}), 0);
+}
+
 TEST(OrbMatcher, RotationConsistencyKeepsDominantBins) {
   std::vector<float> d;
   for (int i = 0; i < 50; ++i) d.push_back(30.0f + (i % 5) - 2.0f);  // dominant: ~30 deg

@@ -86,6 +86,14 @@ struct ProjectionCandidate {
   Descriptor descriptor{};
 };
 
+// ORB-SLAM2's level window for frame-to-frame matching of a point seen at `last_level`
+// in the last frame. `forward_motion` is the current camera's displacement along the
+// last camera's optical axis (z of the current camera centre in the last camera, metres);
+// moving forward by more than the virtual stereo baseline (bf / fx) the point appears
+// larger, so it is searched at last_level and coarser; moving back by as much it appears
+// smaller (last_level and finer); otherwise at last_level +- 1.
+void SetFrameToFrameLevels(ProjectionCandidate* candidate, int last_level, double forward_motion, double baseline);
+
 struct ProjectionSearchOptions {
   int max_distance = 100;  // Tracking.matchThHigh
   float ratio = 1.0f;      // best/second ratio; >= 1 = off
@@ -112,6 +120,11 @@ std::vector<int> SearchByProjection(const FrameFeatures& frame, const std::vecto
 
 // Window factor ORB-SLAM2 uses for local map points: wider when seen obliquely.
 inline float RadiusByViewingCos(float view_cos) { return view_cos > 0.998f ? 2.5f : 4.0f; }
+
+// The most representative of several descriptors of one point (ORB-SLAM2
+// MapPoint::ComputeDistinctiveDescriptors): the one with the least median Hamming
+// distance to the others. Returns its index, -1 for an empty input.
+int MostDistinctiveDescriptor(const std::vector<Descriptor>& descriptors);
 
 // ------------------------------------------------------------------ descriptor search
 struct DescriptorSearchOptions {
