@@ -2,6 +2,7 @@
 // projection vs silhouette, derivative checks and degenerate cases.
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <map>
 #include <random>
 
@@ -71,6 +72,15 @@ TEST(Ellipse, FromVoomUsesFullAxesAndOrdersThem) {
   EXPECT_NEAR(e.NormalisedRadius(w_end), 1.0, 1e-12);
   const Eigen::Vector2d h_end(100 - 50 * std::sin(0.3), 50 + 50 * std::cos(0.3));
   EXPECT_NEAR(e.NormalisedRadius(h_end), 1.0, 1e-12);
+}
+
+TEST(Ellipse, VoomRoundTrip) {
+  std::mt19937 rng(10);
+  for (int i = 0; i < 50; ++i) {
+    const Ellipse e = RandomEllipse(rng);
+    const auto v = e.ToVoom();
+    EXPECT_TRUE(SameEllipse(Ellipse::FromVoom(v[0], v[1], v[2], v[3], v[4]), e, 1e-12));
+  }
 }
 
 TEST(Ellipse, InscribedInBoxTouchesTheBox) {
@@ -550,6 +560,9 @@ TEST(SingleViewInit, RecoversRayCastEllipsoid) {
     box = {box.x1 - 2, box.y1 - 2, box.x2 + 2, box.y2 + 2};
     auto init = InitializeEllipsoidFromDepth(depth, box, c.cam, world_from_cam, Eigen::Vector3d(0, 0, 1));
     ASSERT_TRUE(init.has_value());
+    std::cout << "[ single view ] centre error " << 100 * (init->ellipsoid.center - truth.center).norm()
+              << " cm, axes " << init->ellipsoid.axes.transpose() << " (truth " << truth.axes.transpose() << "), "
+              << init->depth_points << " depth points\n";
     EXPECT_LT((init->ellipsoid.center - truth.center).norm(), c.centre_tol)
         << init->ellipsoid.center.transpose() << " vs " << truth.center.transpose();
     // Object z is world up; the vertical semi-axis is recovered.

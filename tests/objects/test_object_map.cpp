@@ -206,12 +206,15 @@ std::vector<TaggedPoint> MakeWorldPoints(const Scene& scene) {
   int64_t id = 1000;
   for (size_t k = 0; k < scene.objects.size(); ++k) {
     for (const auto& p : scene.objects[k].ellipsoid.SampleSurface(300)) {
-      points.push_back({{id++, p, {}}, int(k)});
+      points.push_back({{id++, p, Eigen::Vector2d::Zero()}, int(k)});
     }
   }
   std::mt19937 rng(31);
   std::uniform_real_distribution<double> x(-3.0, 3.0), z(-0.5, 3.0);
-  for (int i = 0; i < 2000; ++i) points.push_back({{id++, {x(rng), scene.wall_y, z(rng)}, {}}, -1});
+  for (int i = 0; i < 2000; ++i) {
+    const Eigen::Vector3d p(x(rng), scene.wall_y, z(rng));
+    points.push_back({{id++, p, Eigen::Vector2d::Zero()}, -1});
+  }
   return points;
 }
 
@@ -301,7 +304,9 @@ TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
       for (size_t i = 0; i < det_scene.size(); ++i) {
         if (det_scene[i] >= 0) {
           EXPECT_GE(input.associations[i], 0) << "keyframe " << k << " detection " << i;
-          if (input.associations[i] >= 0) EXPECT_EQ(object_to_scene[input.associations[i]], det_scene[i]);
+          if (input.associations[i] >= 0) {
+            EXPECT_EQ(object_to_scene[input.associations[i]], det_scene[i]);
+          }
         } else {
           EXPECT_EQ(input.associations[i], -1);
         }
@@ -322,7 +327,9 @@ TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
         false_positive_id = id;
       }
     }
-    if (k > 0 && k != 2) EXPECT_TRUE(result.created.empty()) << "keyframe " << k;
+    if (k > 0 && k != 2) {
+      EXPECT_TRUE(result.created.empty()) << "keyframe " << k;
+    }
     EXPECT_TRUE(result.merged.empty());
     for (int64_t c : result.culled) {
       EXPECT_EQ(c, false_positive_id);

@@ -9,6 +9,7 @@
 //                  normalised by C*_22 = 1:  C* = [c c^T - Sigma, c; c^T, 1]
 //   point conic:   C = H^-T diag(1/a^2, 1/b^2, -1) H^-1  (proportional to inverse of C*)
 //   Gaussian:      N(c, Sigma), Sigma = R diag(a^2, b^2) R^T
+#include <array>
 #include <optional>
 #include <vector>
 
@@ -50,6 +51,8 @@ struct Ellipse {
   // VOOM JSON / OpenCV fitEllipse: [cx, cy, w, h, theta], w and h FULL axis lengths,
   // w along the direction theta (radians). (Model M2.)
   static Ellipse FromVoom(double cx, double cy, double w, double h, double theta);
+  // Back to [cx, cy, w, h, theta] (w = 2a along theta).
+  std::array<double, 5> ToVoom() const { return {center.x(), center.y(), 2.0 * a, 2.0 * b, angle}; }
   // The axis-aligned ellipse inscribed in a box (model M1).
   static Ellipse InscribedInBox(const Box& box);
   // Ellipse from a dual conic (any scale, any sign). Empty when it is not a real,
