@@ -150,6 +150,7 @@ void ObjectMap::MergeInto(Object& a, Object& b, KeyframeObjectsResult* result) {
   for (int64_t p : b.map_point_ids) {
     a.map_point_ids.insert(p);
     point_owner_[p] = a.id;
+    if (result) result->attached.emplace_back(p, a.id);  // the caller relabels these points
   }
   a.last_seen_keyframe_count = std::max(a.last_seen_keyframe_count, b.last_seen_keyframe_count);
   if (result) {
@@ -314,12 +315,16 @@ KeyframeObjectsResult ObjectMap::AddKeyframe(const KeyframeObjectsInput& input) 
   return result;
 }
 
-RefinementSummary ObjectMap::RefineLocked(Object& object, const KeyframePoseLookup& lookup) {
+std::vector<RefinementObservation> ObjectMap::ObservationsLocked(
+    const Object& object, const std::unordered_map<int64_t, Rigid3>* poses) const {
   std::vector<RefinementObservation> observations;
   for (const auto& o : object.observations) {
     auto kf = keyframes_.find(o.keyframe_id);
     std::optional<Rigid3> world_from_cam;
-    if (lookup) world_from_cam = lookup(o.keyframe_id);
+    if (poses) {
+      auto it = poses->find(o.keyframe_id);
+      if (it != poses->end()) world_from_cam = it->second;
+    }
     if (!world_from_cam && kf != keyframes_.end()) world_from_cam = kf->second.world_from_cam;
     if (!world_from_cam) continue;
     const PinholeCamera* camera = kf != keyframes_.end() ? &kf->second.camera
@@ -327,22 +332,75 @@ RefinementSummary ObjectMap::RefineLocked(Object& object, const KeyframePoseLook
     if (camera == nullptr) continue;
     observations.push_back({world_from_cam->Inverse(), *camera, o.Observed(options_.observation)});
   }
+  return observations;
+}
+
+RefinementSummary ObjectMap::RefineLocked(Object& object, const std::unordered_map<int64_t, Rigid3>* poses) {
   RefinementOptions refinement = options_.refinement;
   refinement.model = options_.observation;
-  return RefineEllipsoid(observations, &object.ellipsoid, refinement);
+  return RefineEllipsoid(ObservationsLocked(object, poses), &object.ellipsoid, refinement);
+}
+
+std::vector<std::pair<int64_t, RefinementSummary>> ObjectMap::RefineObjects(const std::vector<int64_t>* ids,
+                                                                           const KeyframePoseLookup& lookup) {
+  // The lookup may take the caller's locks: call it without holding ours.
+  std::set<int64_t> keyframe_ids;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [id, object] : objects_) {
+      if (ids && std::find(ids->begin(), ids->end(), id) == ids->end()) continue;
+      for (const auto& o : object.observations) keyframe_ids.insert(o.keyframe_id);
+    }
+  }
+  std::unordered_map<int64_t, Rigid3> poses;
+  if (lookup) {
+    for (int64_t kf : keyframe_ids) {
+      if (auto pose = lookup(kf)) poses.emplace(kf, *pose);
+    }
+  }
+  struct Job {
+    int64_t id;
+    size_t num_observations;
+    Ellipsoid ellipsoid;
+    std::vector<RefinementObservation> observations;
+    RefinementSummary summary;
+  };
+  std::vector<Job> jobs;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [id, object] : objects_) {
+      if (ids && std::find(ids->begin(), ids->end(), id) == ids->end()) continue;
+      jobs.push_back({id, object.observations.size(), object.ellipsoid, ObservationsLocked(object, &poses), {}});
+    }
+  }
+  RefinementOptions refinement = options_.refinement;
+  refinement.model = options_.observation;
+  // Solved without the lock, so tracking (Associate) is not held up.
+  for (Job& job : jobs) job.summary = RefineEllipsoid(job.observations, &job.ellipsoid, refinement);
+  std::vector<std::pair<int64_t, RefinementSummary>> out;
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (Job& job : jobs) {
+    auto it = objects_.find(job.id);
+    // Skip objects changed meanwhile (new observations, merged, culled).
+    if (it == objects_.end() || it->second.observations.size() != job.num_observations) {
+      job.summary.refined = false;
+    } else if (job.summary.refined) {
+      it->second.ellipsoid = job.ellipsoid;
+    }
+    out.emplace_back(job.id, job.summary);
+  }
+  return out;
 }
 
 RefinementSummary ObjectMap::Refine(int64_t object_id, const KeyframePoseLookup& lookup) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  auto it = objects_.find(object_id);
-  if (it == objects_.end()) return {};
-  return RefineLocked(it->second, lookup);
+  const std::vector<int64_t> ids = {object_id};
+  const auto results = RefineObjects(&ids, lookup);
+  return results.empty() ? RefinementSummary{} : results.front().second;
 }
 
 int ObjectMap::RefineAll(const KeyframePoseLookup& lookup) {
-  std::lock_guard<std::mutex> lock(mutex_);
   int refined = 0;
-  for (auto& [id, object] : objects_) refined += RefineLocked(object, lookup).refined ? 1 : 0;
+  for (const auto& [id, summary] : RefineObjects(nullptr, lookup)) refined += summary.refined ? 1 : 0;
   return refined;
 }
 

@@ -394,6 +394,7 @@ TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
   // RefineAll with a pose lookup (as after BA): shifting every keyframe shifts the objects.
   const Eigen::Vector3d shift(0.1, 0, 0);
   const int refined = map.RefineAll([&](int64_t id) -> std::optional<Rigid3> {
+    EXPECT_EQ(map.size(), 3u);  // the lookup runs without the map's lock held (no deadlock)
     const Rigid3 p = KeyframePose(int(id - 10));
     return Rigid3(p.rotation(), p.translation() + shift);
   });

@@ -9,8 +9,9 @@
 // Saving:                 ToData() -> MapData::objects, ToRecords() -> objects.json
 //
 // Thread safety: every public method locks one internal mutex, so the tracker may call
-// Associate while the mapper adds keyframes. Refinement runs under that lock (a few ms per
-// object). Everything in pixels is undistorted (detections go through FilterDetections).
+// Associate while the mapper adds keyframes. AddKeyframe refines the objects it touched
+// under that lock (a few ms each); Refine / RefineAll solve unlocked. Everything in pixels
+// is undistorted (detections go through FilterDetections).
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -85,7 +86,9 @@ struct KeyframeObjectsResult {
   std::vector<int64_t> created;
   std::vector<std::pair<int64_t, int64_t>> merged;      // (removed id, kept id)
   std::vector<int64_t> culled;
-  std::vector<std::pair<int64_t, int64_t>> attached;    // (map point id, object id), new or changed
+  // (map point id, object id) whose owner is new or changed, including the points a merge
+  // moved to the surviving object.
+  std::vector<std::pair<int64_t, int64_t>> attached;
   std::vector<int64_t> detached_points;                 // released by culling / re-attachment
   int refined = 0;
 };
@@ -134,6 +137,8 @@ class ObjectMap {
 
   // Re-optimises one object over its observing keyframes. Poses come from `lookup` when
   // given (after BA), else from the poses recorded by AddKeyframe / UpdateKeyframePose.
+  // The lookup is called without this map's lock held (it may take the caller's locks),
+  // and the solve runs unlocked too; an object changed meanwhile is left as it is.
   RefinementSummary Refine(int64_t object_id, const KeyframePoseLookup& lookup = nullptr);
   // All objects; returns how many were refined.
   int RefineAll(const KeyframePoseLookup& lookup = nullptr);
@@ -167,7 +172,12 @@ class ObjectMap {
   };
 
   std::vector<ObjectProjection> VisibleObjectsLocked(const Rigid3& cam_from_world, const PinholeCamera& camera) const;
-  RefinementSummary RefineLocked(Object& object, const KeyframePoseLookup& lookup);
+  std::vector<RefinementObservation> ObservationsLocked(const Object& object,
+                                                       const std::unordered_map<int64_t, Rigid3>* poses) const;
+  RefinementSummary RefineLocked(Object& object, const std::unordered_map<int64_t, Rigid3>* poses);
+  // `ids` null: all objects.
+  std::vector<std::pair<int64_t, RefinementSummary>> RefineObjects(const std::vector<int64_t>* ids,
+                                                                   const KeyframePoseLookup& lookup);
   std::optional<Ellipsoid> InitializeObject(const KeyframeObjectsInput& input, const ObjectDetection& detection) const;
   bool Mergeable(const Object& a, const Object& b) const;
   // Moves b's observations and points into a, erases b.
