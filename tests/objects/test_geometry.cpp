@@ -5,6 +5,7 @@
 #include <iostream>
 #include <map>
 #include <random>
+#include <type_traits>
 
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
@@ -331,6 +332,65 @@ TEST(Wasserstein, JetDerivativesMatchCentralDifferences) {
       minus[i] -= h;
       const double numeric = (ProjectedW2<double>(p, observed, plus) - ProjectedW2<double>(p, observed, minus)) / (2 * h);
       EXPECT_NEAR(value.v[i], numeric, 1e-5 * (1 + std::abs(numeric))) << "trial " << trial << " param " << i;
+    }
+  }
+}
+
+TEST(Wasserstein, NearZeroAxesStayFiniteAndContinuous) {
+  // A needle (b -> 0) against a disc: W2 tends to the axis-aligned closed form.
+  const Ellipse disc = Ellipse::FromAxes({10, 20}, 15, 15, 0);
+  for (double b : {1e-3, 1e-6, 1e-9, 0.0}) {
+    const Ellipse needle = Ellipse::FromAxes({12, 20}, 30, b, 0.0);
+    const double w2 = WassersteinSquared(needle, disc);
+    EXPECT_TRUE(std::isfinite(w2));
+    EXPECT_NEAR(w2, 4 + 15 * 15 + (15 - b) * (15 - b), 1e-6 * w2);
+    const double nwd = NormalisedWasserstein(needle, disc);
+    EXPECT_GT(nwd, 0.0);
+    EXPECT_LE(nwd, 1.0);
+  }
+  Ellipse bad = disc;
+  bad.center.x() = std::nan("");
+  EXPECT_EQ(NormalisedWasserstein(bad, disc), 0.0);
+}
+
+// The least-squares residual (|r|^2 = W2^2) differentiated by Jets through the projection.
+TEST(Wasserstein, ResidualJetDerivativesMatchCentralDifferences) {
+  const PinholeCamera cam = TestCamera();
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int trial = 0; trial < 10; ++trial) {
+    const Rigid3 cam_from_world(Eigen::Quaterniond(Eigen::AngleAxisd(0.3 * u(rng), Eigen::Vector3d::UnitY())),
+                                Eigen::Vector3d(0.1 * u(rng), 0.1 * u(rng), 0.2 * u(rng)));
+    const Matrix34d p = ProjectionMatrix(cam_from_world, cam);
+    const Eigen::Quaterniond q(Eigen::AngleAxisd(2 * u(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()));
+    const double params[10] = {0.2 * u(rng), 0.2 * u(rng), 2.0 + 0.3 * u(rng), q.w(), q.x(), q.y(), q.z(),
+                               0.2 + 0.1 * u(rng), 0.12 + 0.05 * u(rng), 0.08 + 0.03 * u(rng)};
+    const Ellipse observed = Ellipse::FromAxes({320 + 40 * u(rng), 240 + 40 * u(rng)}, 50, 30, u(rng));
+    auto residual = [&](const auto* x, auto* r) {
+      using T = std::remove_cv_t<std::remove_reference_t<decltype(x[0])>>;
+      const Matrix3T<T> dual = ProjectDualQuadric<T>(p, x, x + 3, x + 7);
+      Vector2T<T> mu;
+      Matrix2T<T> sigma;
+      DualConicToGaussian<T>(dual, &mu, &sigma);
+      WassersteinResidual<T>(observed.center.cast<T>(), observed.Covariance().cast<T>(), mu, sigma, r);
+    };
+    using Jet = ceres::Jet<double, 10>;
+    Jet jx[10], jr[6];
+    for (int i = 0; i < 10; ++i) jx[i] = Jet(params[i], i);
+    residual(jx, jr);
+    for (int i = 0; i < 10; ++i) {
+      const double h = 1e-6;
+      double plus[10], minus[10], rp[6], rm[6];
+      std::copy(params, params + 10, plus);
+      std::copy(params, params + 10, minus);
+      plus[i] += h;
+      minus[i] -= h;
+      residual(plus, rp);
+      residual(minus, rm);
+      for (int k = 0; k < 6; ++k) {
+        const double numeric = (rp[k] - rm[k]) / (2 * h);
+        EXPECT_NEAR(jr[k].v[i], numeric, 1e-5 * (1 + std::abs(numeric))) << "trial " << trial << " param " << i;
+      }
     }
   }
 }

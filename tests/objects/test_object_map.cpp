@@ -458,6 +458,34 @@ TEST(ObjectMap, MergesDuplicatesAndNeedsMapPointsToCreate) {
   EXPECT_EQ(map.size(), 1u);
 }
 
+TEST(ObjectMap, ObjectsBehindOrBesideTheCameraAreNotAssociated) {
+  const PinholeCamera cam = Camera();
+  ObjectData cup;
+  cup.id = 5;
+  cup.category = 41;
+  cup.center = Eigen::Vector3d(0, 0, 2);
+  cup.axes = Eigen::Vector3d(0.1, 0.1, 0.1);
+  ObjectMap map;
+  map.FromData({cup}, cam);
+  Ellipsoid e;
+  e.center = cup.center;
+  e.axes = cup.axes;
+  const Ellipse seen = ProjectEllipsoid(e, Rigid3(), cam).ellipse;
+  const std::vector<ObjectDetection> detections = {DetectionOf(seen, 41)};
+  EXPECT_EQ(map.Associate(Rigid3(), cam, detections), (std::vector<int64_t>{5}));
+  // Turned around: the object is behind the camera.
+  const Rigid3 turned(Eigen::Quaterniond(Eigen::AngleAxisd(3.14159265, Eigen::Vector3d::UnitY())), Eigen::Vector3d::Zero());
+  EXPECT_TRUE(map.VisibleObjects(turned, cam).empty());
+  EXPECT_EQ(map.Associate(turned, cam, detections), (std::vector<int64_t>{-1}));
+  // Camera inside the object.
+  const Rigid3 inside(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, -2));  // cam_from_world
+  EXPECT_TRUE(map.VisibleObjects(inside, cam).empty());
+  // Empty inputs.
+  EXPECT_TRUE(map.Associate(Rigid3(), cam, {}).empty());
+  ObjectMap empty;
+  EXPECT_EQ(empty.Associate(Rigid3(), cam, detections), (std::vector<int64_t>{-1}));
+}
+
 TEST(ObjectMap, AssociateIsSafeWhileKeyframesAreAdded) {
   const PinholeCamera cam = Camera();
   const Scene scene = MakeScene();
