@@ -73,12 +73,12 @@ int RunEval(const EvalArgs& args) {
     }
   }
   if (objects) {
-    ObjectEvalOptions options;
+    eval::ObjectEvalOptions options;
     options.min_iou = args.min_iou;
     options.same_category = args.match_category;
     const auto gt = ReadObjectFile(args.objects_gt);
     const auto est = ReadObjectFile(args.objects);
-    const ObjectEvalResult result = EvaluateObjects(gt, est, options);
+    const eval::ObjectEvalResult result = eval::EvaluateObjects(gt, est, options);
     report["objects"] = ObjectEvalToJson(result);
     text += FormatObjectEval(result);
   }
@@ -99,7 +99,7 @@ void AddEvalCommand(CLI::App& app, CommandAction& action) {
       "Evaluate a trajectory (ATE / RPE, as the TUM RGB-D benchmark tools) and/or an object map (3D IoU matching)");
   sub->add_option("--groundtruth", args->groundtruth, "ground-truth trajectory (TUM: t tx ty tz qx qy qz qw)");
   sub->add_option("--estimate", args->estimate, "estimated trajectory (TUM format)");
-  sub->add_option("--align", args->align, "ATE alignment: se3 (rotation + translation) or sim3 (+ scale)")
+  sub->add_option("--align", args->align, "ATE alignment: se3 (rotation + translation) or sim3 (+ scale; RPE then uses that scale)")
       ->capture_default_str();
   sub->add_option("--max-dt", args->max_dt, "maximum timestamp difference for association (s)")
       ->capture_default_str();

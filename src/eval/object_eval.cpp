@@ -6,7 +6,7 @@
 #include <map>
 #include <stdexcept>
 
-namespace voom {
+namespace voom::eval {
 
 bool Ellipsoid::Contains(const Eigen::Vector3d& x_world) const {
   const Eigen::Vector3d local = rotation.conjugate() * (x_world - center);
@@ -199,4 +199,4 @@ ObjectEvalResult EvaluateObjects(const std::vector<ObjectRecord>& groundtruth,
   return result;
 }
 
-}  // namespace voom
+}  // namespace voom::eval

@@ -61,7 +61,7 @@ json RpeToJson(const RpeResult& rpe) {
               {"rot_max_deg", r.max}};
 }
 
-json ObjectEvalToJson(const ObjectEvalResult& o) {
+json ObjectEvalToJson(const eval::ObjectEvalResult& o) {
   json per_category = json::array();
   for (const auto& c : o.per_category) {
     per_category.push_back({{"category", c.category},
@@ -130,7 +130,7 @@ std::string FormatRpe(const RpeResult& rpe) {
   return out;
 }
 
-std::string FormatObjectEval(const ObjectEvalResult& o) {
+std::string FormatObjectEval(const eval::ObjectEvalResult& o) {
   std::string out;
   out += Line("object map (match: 3D IoU > %g%s)", o.options.min_iou,
               o.options.same_category ? ", same category" : "");

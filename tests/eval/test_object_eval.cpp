@@ -11,7 +11,7 @@
 #include "voom/eval/object_eval.h"
 #include "voom/io/object_file.h"
 
-namespace voom {
+namespace voom::eval {
 namespace {
 
 using nlohmann::json;
@@ -337,4 +337,4 @@ TEST(ObjectEvalCli, JsonAndTextReport) {
 }
 
 }  // namespace
-}  // namespace voom
+}  // namespace voom::eval

@@ -1,6 +1,9 @@
 #pragma once
 // Object-map evaluation: 3D IoU between ellipsoids, optimal one-to-one matching of
 // estimated to ground-truth objects, and the summary `voom eval --objects` prints.
+// Namespace voom::eval: the objects module has its own voom::Ellipsoid (dual quadric,
+// projection) and a coarse voom::EllipsoidIoU for association; this evaluation module
+// stays independent of it (no Ceres) and uses a finer, exactly symmetric IoU.
 #include <cstddef>
 #include <utility>
 #include <vector>
@@ -10,7 +13,7 @@
 
 #include "voom/io/object_file.h"
 
-namespace voom {
+namespace voom::eval {
 
 // Solid ellipsoid {x : |diag(1/axes) R^T (x - center)| <= 1}, R = world_from_object.
 struct Ellipsoid {
@@ -89,4 +92,4 @@ struct ObjectEvalResult {
 ObjectEvalResult EvaluateObjects(const std::vector<ObjectRecord>& groundtruth,
                                  const std::vector<ObjectRecord>& estimated, const ObjectEvalOptions& options = {});
 
-}  // namespace voom
+}  // namespace voom::eval

@@ -21,11 +21,11 @@ namespace voom {
 
 nlohmann::json AteToJson(const AteResult& ate);
 nlohmann::json RpeToJson(const RpeResult& rpe);
-nlohmann::json ObjectEvalToJson(const ObjectEvalResult& objects);
+nlohmann::json ObjectEvalToJson(const eval::ObjectEvalResult& objects);
 
 // Multi-line text blocks, TUM-script-like names and units, 6 decimals.
 std::string FormatAte(const AteResult& ate, AlignmentMode mode);
 std::string FormatRpe(const RpeResult& rpe);
-std::string FormatObjectEval(const ObjectEvalResult& objects);
+std::string FormatObjectEval(const eval::ObjectEvalResult& objects);
 
 }  // namespace voom
