@@ -97,7 +97,10 @@ void LocalMapper::ProcessKeyFrame(KeyFrame* keyframe) {
   if (!HasQueued()) {
     abort_ba_ = false;
     LocalBundleAdjustment(keyframe);
-    if (after_bundle_adjustment) after_bundle_adjustment(keyframe);
+  }
+  // Objects take the keyframe even when BA was skipped for a queued keyframe.
+  if (after_bundle_adjustment) after_bundle_adjustment(keyframe);
+  if (!HasQueued()) {
     std::lock_guard<std::mutex> lock(map_.mutex());
     CullKeyFrames(keyframe);
   }

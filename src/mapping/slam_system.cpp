@@ -1,34 +1,46 @@
 #include "voom/mapping/slam_system.h"
 
+#include <chrono>
+
 #include "voom/map/map.h"
 #include "voom/mapping/local_mapper.h"
+#include "voom/mapping/object_landmarks.h"
 #include "voom/tracking/tracker.h"
 
 namespace voom {
 
 struct SlamSystem::Impl {
-  Impl(const SystemConfig& config, bool sequential)
+  Impl(const SystemConfig& config, bool sequential, bool with_objects)
       : config(config), tracker(config, map, timer), mapper(config, map, timer, sequential) {
     tracker.SetKeyFrameSink(&mapper);
+    if (with_objects) {
+      objects = std::make_unique<ObjectLandmarks>(config, map);
+      tracker.SetObjectGuide(objects.get());
+      mapper.extra_ba_keyframes = [this](KeyFrame* kf) { return objects->ObjectCovisibleKeyFrames(kf); };
+      mapper.after_bundle_adjustment = [this](KeyFrame* kf) {
+        const auto start = std::chrono::steady_clock::now();
+        objects->ProcessKeyFrame(kf);
+        timer.Add("objects", MillisecondsSince(start));
+      };
+    }
   }
   SystemConfig config;
   StageTimer timer;
   Map map;
   Tracker tracker;
   LocalMapper mapper;
-  bool objects_enabled = false;
+  std::unique_ptr<ObjectLandmarks> objects;  // null with --detections none
   RunStats stats;
   bool finished = false;
 };
 
 SlamSystem::SlamSystem(const SystemConfig& config, bool sequential, bool objects_enabled)
-    : impl_(std::make_unique<Impl>(config, sequential)) {
-  impl_->objects_enabled = objects_enabled;
-}
+    : impl_(std::make_unique<Impl>(config, sequential, objects_enabled)) {}
 
 SlamSystem::~SlamSystem() { Finish(); }
 
 TrackState SlamSystem::Track(const RgbdInput& input) {
+  if (impl_->objects) impl_->objects->SetFrameDetections(input.detections);
   const TrackingState state = impl_->tracker.Track(input.timestamp, input.color, input.depth, input.rgb_path,
                                                    input.depth_path);
   RunStats& s = impl_->stats;
@@ -54,6 +66,7 @@ TrackState SlamSystem::Track(const RgbdInput& input) {
 void SlamSystem::Finish() {
   if (impl_->finished) return;
   impl_->mapper.Finish();
+  if (impl_->objects) impl_->objects->FinalRefine();
   impl_->finished = true;
 }
 
@@ -78,10 +91,24 @@ MapData SlamSystem::ExportMap(const std::string& sequence_dir) const {
   data.depth_map_factor = impl_->config.depth_map_factor;
   data.bf = impl_->config.bf;
   data.sequence_dir = sequence_dir;
+  if (impl_->objects) {
+    data.objects = impl_->objects->ToData();
+    // Object covisibility graph: keyframes linked by the number of objects both observe.
+    std::map<int64_t, std::vector<int64_t>> keyframes_of_object;
+    for (KeyFrame* kf : impl_->map.KeyFrames())
+      for (const auto& [object_id, n] : kf->objects) keyframes_of_object[object_id].push_back(kf->id);
+    std::map<std::pair<int64_t, int64_t>, int> shared;
+    for (const auto& [object_id, kfs] : keyframes_of_object)
+      for (size_t a = 0; a < kfs.size(); ++a)
+        for (size_t b = a + 1; b < kfs.size(); ++b) shared[{kfs[a], kfs[b]}]++;
+    for (const auto& [pair, n] : shared) data.object_covisibility.push_back({pair.first, pair.second, n});
+  }
   return data;
 }
 
-std::vector<ObjectRecord> SlamSystem::ExportObjects() const { return {}; }
+std::vector<ObjectRecord> SlamSystem::ExportObjects() const {
+  return impl_->objects ? impl_->objects->ToRecords() : std::vector<ObjectRecord>{};
+}
 
 RunStats SlamSystem::Stats() const {
   RunStats s = impl_->stats;
@@ -91,6 +118,7 @@ RunStats SlamSystem::Stats() const {
     s.map_points = impl_->map.NumPoints();
   }
   s.relocalised = impl_->tracker.num_relocalisations();
+  s.objects = impl_->objects ? impl_->objects->NumObjects() : 0;
   s.timing = impl_->timer.Summaries();
   return s;
 }

@@ -37,7 +37,8 @@ class LocalMapper : public KeyFrameSink {
   // Hook (objects): extra keyframes for the local BA of `keyframe`, called with the map
   // locked. They are optimised with the local window.
   std::function<std::vector<KeyFrame*>(KeyFrame* keyframe)> extra_ba_keyframes;
-  // Hook (objects): called after local BA with the map unlocked, e.g. to re-optimise objects.
+  // Hook (objects): called for every keyframe after local BA (or where it would run), with
+  // the map unlocked.
   std::function<void(KeyFrame* keyframe)> after_bundle_adjustment;
 
   size_t num_bundle_adjustments() const { return num_ba_; }

@@ -1,0 +1,62 @@
+#pragma once
+// Object landmarks inside the SLAM system: per-frame association of detections with the
+// object map, coarse-to-fine guidance of tracking (map points attached to associated
+// objects offered as matches) and of mapping (keyframes that share objects join local
+// BA), and the object map's keyframe updates after bundle adjustment.
+#include <map>
+#include <mutex>
+#include <vector>
+
+#include "voom/core/config.h"
+#include "voom/io/detections.h"
+#include "voom/map/map.h"
+#include "voom/objects/object_map.h"
+#include "voom/tracking/tracker.h"
+
+namespace voom {
+
+class ObjectLandmarks : public ObjectGuide {
+ public:
+  // `mode` (config Objects.mode): off = objects are mapped but never touch the points,
+  // odometry / mapping / full = guidance in tracking / local BA / both.
+  ObjectLandmarks(const SystemConfig& config, Map& map);
+
+  // Detections of the frame about to be tracked (nullptr: none).
+  void SetFrameDetections(const FrameDetections* detections);
+
+  // ObjectGuide (called by the tracker with the map locked).
+  std::vector<ObjectPointCandidates> CandidatesFor(const Frame& frame) override;
+  void OnKeyFrame(KeyFrame* keyframe, const Frame& frame) override;
+
+  // Local-mapping hooks. Map locked: earlier keyframes that share objects with `keyframe`.
+  std::vector<KeyFrame*> ObjectCovisibleKeyFrames(KeyFrame* keyframe);
+  // Map unlocked: adds the keyframe's detections to the object map (after local BA, so the
+  // observations use the optimised poses).
+  void ProcessKeyFrame(KeyFrame* keyframe);
+  // Re-optimises every object against the final keyframe poses.
+  void FinalRefine();
+
+  std::vector<ObjectData> ToData() const { return objects_.ToData(); }
+  std::vector<ObjectRecord> ToRecords() const { return objects_.ToRecords(); }
+  size_t NumObjects() const { return objects_.size(); }
+  size_t NumFilteredDetections() const { return filtered_; }
+  size_t NumRejectedDetections() const { return rejected_; }
+
+ private:
+  struct Pending {
+    cv::Mat depth;
+    std::vector<ObjectDetection> detections;
+    std::vector<int64_t> associated_objects;
+  };
+
+  SystemConfig config_;
+  Map& map_;
+  ObjectMap objects_;
+  bool guide_odometry_ = false, guide_mapping_ = false;
+  std::vector<ObjectDetection> frame_detections_;
+  std::mutex pending_mutex_;
+  std::map<int64_t, Pending> pending_;
+  size_t filtered_ = 0, rejected_ = 0;
+};
+
+}  // namespace voom

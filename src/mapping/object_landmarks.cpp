@@ -1,0 +1,161 @@
+#include "voom/mapping/object_landmarks.h"
+
+#include <algorithm>
+
+// Lock order: Map::mutex() before the object map's own lock, never the reverse.
+
+namespace voom {
+
+namespace {
+constexpr size_t kMaxObjectCovisibleKeyFrames = 5;
+}
+
+ObjectLandmarks::ObjectLandmarks(const SystemConfig& config, Map& map)
+    : config_(config), map_(map), objects_(ObjectMapOptions::FromConfig(config.objects)) {
+  guide_odometry_ = config.objects.mode == "odometry" || config.objects.mode == "full";
+  guide_mapping_ = config.objects.mode == "mapping" || config.objects.mode == "full";
+}
+
+void ObjectLandmarks::SetFrameDetections(const FrameDetections* detections) {
+  frame_detections_.clear();
+  if (!detections) return;
+  FilterResult result = FilterDetections(detections->detections, config_.camera, config_.objects);
+  filtered_ += result.kept.size();
+  rejected_ += result.rejected.size();
+  frame_detections_ = std::move(result.kept);
+}
+
+std::vector<ObjectPointCandidates> ObjectLandmarks::CandidatesFor(const Frame& frame) {
+  std::vector<ObjectPointCandidates> out;
+  if (!guide_odometry_ || frame_detections_.empty() || objects_.size() == 0) return out;
+  const auto associations = objects_.Associate(frame.cam_from_world, config_.camera, frame_detections_);
+  for (size_t d = 0; d < associations.size(); ++d) {
+    if (associations[d] < 0) continue;
+    const auto object = objects_.Find(associations[d]);
+    if (!object || object->map_point_ids.empty()) continue;
+    const Box& box = frame_detections_[d].box;
+    ObjectPointCandidates set;
+    const Eigen::Vector2d c = box.Center();
+    const float radius = float(0.5 * std::max(box.Width(), box.Height()));
+    for (int i : frame.features.FeaturesInArea(float(c.x()), float(c.y()), radius)) {
+      const cv::Point2f& p = frame.features.keypoints_undistorted[size_t(i)].pt;
+      if (box.Contains({p.x, p.y})) set.keypoint_indices.push_back(i);
+    }
+    for (int64_t id : object->map_point_ids) {
+      if (MapPoint* p = map_.FindPoint(id)) set.points.push_back(p);
+    }
+    if (!set.keypoint_indices.empty() && !set.points.empty()) out.push_back(std::move(set));
+  }
+  return out;
+}
+
+void ObjectLandmarks::OnKeyFrame(KeyFrame* keyframe, const Frame& frame) {
+  if (frame_detections_.empty()) return;
+  Pending pending;
+  pending.depth = frame.depth.clone();
+  pending.detections = frame_detections_;
+  pending.associated_objects = objects_.Associate(keyframe->cam_from_world, config_.camera, frame_detections_);
+  std::lock_guard<std::mutex> lock(pending_mutex_);
+  pending_[keyframe->id] = std::move(pending);
+}
+
+std::vector<KeyFrame*> ObjectLandmarks::ObjectCovisibleKeyFrames(KeyFrame* keyframe) {
+  if (!guide_mapping_) return {};
+  std::vector<int64_t> object_ids;
+  {
+    std::lock_guard<std::mutex> lock(pending_mutex_);
+    auto it = pending_.find(keyframe->id);
+    if (it != pending_.end()) object_ids = it->second.associated_objects;
+  }
+  for (const auto& [id, n] : keyframe->objects) object_ids.push_back(id);
+  // Keyframes observing the same objects, ranked by the number of shared objects; the
+  // point-covisible ones are already in the window.
+  std::map<int64_t, int> shared;
+  std::sort(object_ids.begin(), object_ids.end());
+  object_ids.erase(std::unique(object_ids.begin(), object_ids.end()), object_ids.end());
+  for (int64_t id : object_ids) {
+    if (id < 0) continue;
+    const auto object = objects_.Find(id);
+    if (!object) continue;
+    for (const auto& o : object->observations) shared[o.keyframe_id]++;
+  }
+  std::vector<std::pair<int, int64_t>> ranked;
+  for (const auto& [kf_id, n] : shared) {
+    KeyFrame* kf = map_.FindKeyFrame(kf_id);
+    if (!kf || kf == keyframe || keyframe->connections.count(kf)) continue;
+    ranked.emplace_back(-n, kf_id);
+  }
+  std::sort(ranked.begin(), ranked.end());
+  std::vector<KeyFrame*> out;
+  for (const auto& [neg, kf_id] : ranked) {
+    if (out.size() >= kMaxObjectCovisibleKeyFrames) break;
+    out.push_back(map_.FindKeyFrame(kf_id));
+  }
+  return out;
+}
+
+void ObjectLandmarks::ProcessKeyFrame(KeyFrame* keyframe) {
+  Pending pending;
+  {
+    std::lock_guard<std::mutex> lock(pending_mutex_);
+    auto it = pending_.find(keyframe->id);
+    if (it == pending_.end()) return;
+    pending = std::move(it->second);
+    pending_.erase(it);
+  }
+  KeyframeObjectsInput input;
+  {
+    std::lock_guard<std::mutex> lock(map_.mutex());
+    if (keyframe->bad) return;
+    // Keyframe poses moved in bundle adjustment: keep the object map's copies current.
+    for (KeyFrame* kf : map_.KeyFrames()) {
+      if (!kf->objects.empty()) objects_.UpdateKeyframePose(kf->id, kf->WorldFromCam());
+    }
+    input.keyframe_id = keyframe->id;
+    input.world_from_cam = keyframe->WorldFromCam();
+    input.camera = config_.camera;
+    input.depth = pending.depth;
+    input.detections = std::move(pending.detections);
+    for (size_t i = 0; i < keyframe->points.size(); ++i) {
+      MapPoint* p = keyframe->points[i];
+      if (!p || p->bad) continue;
+      const cv::Point2f& px = keyframe->features.keypoints_undistorted[i].pt;
+      input.map_points.push_back({p->id, p->position, Eigen::Vector2d(px.x, px.y)});
+    }
+    input.associations = objects_.Associate(keyframe->cam_from_world, config_.camera, input.detections);
+  }
+  const KeyframeObjectsResult result = objects_.AddKeyframe(input);
+  std::lock_guard<std::mutex> lock(map_.mutex());
+  for (int64_t id : result.detection_objects) {
+    if (id >= 0) keyframe->objects[id]++;
+  }
+  for (int64_t point_id : result.detached_points) {
+    if (MapPoint* p = map_.FindPoint(point_id)) p->object_id = -1;
+  }
+  for (const auto& [point_id, object_id] : result.attached) {
+    if (MapPoint* p = map_.FindPoint(point_id)) p->object_id = object_id;
+  }
+  if (!result.merged.empty() || !result.culled.empty()) {
+    for (KeyFrame* kf : map_.KeyFrames()) {
+      for (const auto& [removed, kept] : result.merged) {
+        auto it = kf->objects.find(removed);
+        if (it == kf->objects.end()) continue;
+        kf->objects[kept] += it->second;
+        kf->objects.erase(removed);
+      }
+      for (int64_t culled : result.culled) kf->objects.erase(culled);
+    }
+  }
+}
+
+void ObjectLandmarks::FinalRefine() {
+  std::vector<std::pair<int64_t, Rigid3>> poses;
+  {
+    std::lock_guard<std::mutex> lock(map_.mutex());
+    for (KeyFrame* kf : map_.KeyFrames()) poses.emplace_back(kf->id, kf->WorldFromCam());
+  }
+  for (const auto& [id, pose] : poses) objects_.UpdateKeyframePose(id, pose);
+  objects_.RefineAll();
+}
+
+}  // namespace voom
