@@ -29,6 +29,12 @@ double ThreadCpuMilliseconds() {
 
 bool IsStereo(const BaObservation& observation) { return observation.u_right >= 0.0; }
 
+// Non-finite inputs or a non-positive weight cannot be optimised; such observations are outliers.
+bool IsUsable(const BaObservation& observation) {
+  return observation.pixel.allFinite() && std::isfinite(observation.u_right) &&
+         std::isfinite(observation.inv_sigma2) && observation.inv_sigma2 > 0.0;
+}
+
 // Forwards every iteration to the diagnostics hook, then honours the stop flag. Terminating
 // "successfully" keeps the last accepted iterate, as g2o's force-stop flag does.
 class StageCallback final : public ceres::IterationCallback {
@@ -126,8 +132,11 @@ LocalBaResult RunLocalBundleAdjustment(std::vector<BaKeyframe>& keyframes, std::
     return (observation.pixel - predicted).squaredNorm();
   };
   auto is_outlier = [&](const BaObservation& observation) {
+    if (!IsUsable(observation)) {
+      return true;
+    }
     const double threshold = IsStereo(observation) ? options.chi2_stereo : options.chi2_mono;
-    return !(chi2_of(observation) <= threshold);  // also true for points behind the camera
+    return !(chi2_of(observation) <= threshold);  // also true for points behind the camera (and NaN)
   };
   std::vector<double> initial_pixel_error2(observations.size());
   for (int i = 0; i < num_observations; ++i) {
@@ -154,6 +163,10 @@ LocalBaResult RunLocalBundleAdjustment(std::vector<BaKeyframe>& keyframes, std::
       ++result.num_fixed_keyframes;
     }
   }
+
+  // Blocks of the first stage (a superset of the second's): only these are written back, so
+  // keyframes and points outside the problem stay bit-identical.
+  std::vector<char> pose_in_problem(keyframes.size(), 0), point_in_problem(points.size(), 0);
 
   // One stage: the observations with include[i], robust or not, at most `iterations` iterations.
   auto run_stage = [&](const std::vector<char>& include, bool robust, int iterations, int stage) {
@@ -198,6 +211,8 @@ LocalBaResult RunLocalBundleAdjustment(std::vector<BaKeyframe>& keyframes, std::
     }
     if (stage == 1) {
       result.num_free_keyframes = free_keyframes;
+      pose_in_problem = pose_added;
+      point_in_problem = point_added;
     }
     if (residual_blocks == 0) {
       return;
@@ -227,7 +242,10 @@ LocalBaResult RunLocalBundleAdjustment(std::vector<BaKeyframe>& keyframes, std::
   // the very first evaluation fail, so such observations wait for the final classification.
   std::vector<char> include(observations.size(), 0);
   for (int i = 0; i < num_observations; ++i) {
-    include[i] = point_cam_of(observations[i]).z() >= kMinResidualDepth ? 1 : 0;
+    include[i] = (IsUsable(observations[i]) && point_cam_of(observations[i]).z() >= kMinResidualDepth &&
+                  point_blocks[observations[i].point_index].allFinite())
+                     ? 1
+                     : 0;
   }
   run_stage(include, true, options.iterations_first, 1);
   result.ran = true;
@@ -264,12 +282,14 @@ LocalBaResult RunLocalBundleAdjustment(std::vector<BaKeyframe>& keyframes, std::
   }
 
   for (int k = 0; k < num_keyframes; ++k) {
-    if (!fixed[k]) {
+    if (!fixed[k] && pose_in_problem[k]) {
       keyframes[k].cam_from_world = PoseFromBlock(pose_blocks[k].data());
     }
   }
   for (int p = 0; p < num_points; ++p) {
-    points[p].point_world = point_blocks[p];
+    if (point_in_problem[p]) {
+      points[p].point_world = point_blocks[p];
+    }
   }
   result.time_ms = MillisecondsSince(start);
   result.cpu_ms = ThreadCpuMilliseconds() - cpu_start;

@@ -23,6 +23,13 @@ double ThreadCpuMilliseconds() {
 
 bool IsStereo(const PoseObservation& observation) { return observation.u_right >= 0.0; }
 
+// Non-finite inputs or a non-positive weight cannot be optimised; such matches are outliers.
+bool IsUsable(const PoseObservation& observation) {
+  return observation.point_world.allFinite() && observation.pixel.allFinite() &&
+         std::isfinite(observation.u_right) && std::isfinite(observation.inv_sigma2) &&
+         observation.inv_sigma2 > 0.0;
+}
+
 ceres::Solver::Options PoseSolverOptions(int max_iterations) {
   ceres::Solver::Options solver;
   solver.minimizer_type = ceres::TRUST_REGION;
@@ -49,7 +56,6 @@ PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
   result.cam_from_world = initial_cam_from_world;
   const int num_observations = static_cast<int>(observations.size());
   if (num_observations < options.min_observations || !initial_cam_from_world.IsFinite()) {
-    result.num_inliers = num_observations;
     result.time_ms = MillisecondsSince(start);
     result.cpu_ms = ThreadCpuMilliseconds() - cpu_start;
     return result;
@@ -78,11 +84,11 @@ PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
   ceres::HuberLoss huber_stereo(delta_stereo);
   LeftRigidManifold manifold;
 
+  std::vector<char> usable(observations.size(), 0);
   std::vector<char> excluded(observations.size(), 0);
-  if (options.use_input_outliers) {
-    for (int i = 0; i < num_observations; ++i) {
-      excluded[i] = observations[i].outlier ? 1 : 0;
-    }
+  for (int i = 0; i < num_observations; ++i) {
+    usable[i] = IsUsable(observations[i]) ? 1 : 0;
+    excluded[i] = (!usable[i] || (options.use_input_outliers && observations[i].outlier)) ? 1 : 0;
   }
 
   double initial_block[7];
@@ -181,7 +187,7 @@ PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
                                           observation.pixel, observation.u_right,
                                           observation.inv_sigma2);
       const double threshold = IsStereo(observation) ? options.chi2_stereo : options.chi2_mono;
-      excluded[i] = chi2 <= threshold ? 0 : 1;
+      excluded[i] = (usable[i] && chi2 <= threshold) ? 0 : 1;
     }
   }
 

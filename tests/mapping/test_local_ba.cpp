@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 #include <set>
 #include <stdexcept>
@@ -356,6 +357,35 @@ TEST(LocalBa, PointBehindACameraIsReportedNotFatal) {
   EXPECT_GT(point0_reported, 0);
   EXPECT_TRUE(std::isfinite(result.final_rmse_px));
   EXPECT_LT(result.final_rmse_px, 1.02 * TruthRmse(window, reported));
+}
+
+TEST(LocalBa, BadObservationsAreReportedAndUnobservedBlocksUntouched) {
+  std::mt19937 rng(13);
+  SyntheticWindow window = MakeWindow(4, 1, 120, 0, rng);
+  window.observations[0].pixel.y() = std::numeric_limits<double>::quiet_NaN();
+  window.observations[1].inv_sigma2 = -1.0;
+  // A keyframe and a point that nothing observes.
+  BaKeyframe lonely;
+  lonely.id = 999;
+  lonely.cam_from_world = Rigid3(Eigen::Quaterniond(0.3, 0.1, -0.5, 0.8), Eigen::Vector3d(1.0, 2.0, 3.0));
+  window.keyframes.push_back(lonely);
+  BaPoint unseen;
+  unseen.point_world = Eigen::Vector3d(0.1, 0.2, 0.3);
+  window.points.push_back(unseen);
+  std::vector<BaKeyframe> keyframes = window.keyframes;
+  std::vector<BaPoint> points = window.points;
+  const LocalBaResult result = RunLocalBundleAdjustment(keyframes, points, window.observations, TestIntrinsics());
+  ASSERT_TRUE(result.ran);
+  const std::set<int> reported(result.outlier_observations.begin(), result.outlier_observations.end());
+  EXPECT_TRUE(reported.count(0));
+  EXPECT_TRUE(reported.count(1));
+  EXPECT_LE(reported.size(), 4u);
+  EXPECT_EQ(result.num_free_keyframes, 3);  // the unobserved keyframe is not part of the problem
+  EXPECT_EQ(keyframes.back().cam_from_world.rotation().coeffs(), lonely.cam_from_world.rotation().coeffs());
+  EXPECT_EQ(keyframes.back().cam_from_world.translation(), lonely.cam_from_world.translation());
+  EXPECT_EQ(points.back().point_world, unseen.point_world);
+  EXPECT_TRUE(std::isfinite(result.final_rmse_px));
+  EXPECT_LT(result.final_rmse_px, 0.3 * result.initial_rmse_px);
 }
 
 TEST(LocalBa, RejectsBadIndicesAndHandlesEmptyInput) {

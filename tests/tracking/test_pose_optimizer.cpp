@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -545,6 +546,24 @@ TEST(PoseOptimizer, SingleBlockMatchesPerObservationBlocks) {
     std::printf("[pose] single block %.3f ms cpu (%d iterations) vs per-observation blocks %.3f ms cpu (%d)\n",
                 fast.cpu_ms, fast.num_iterations, reference.cpu_ms, reference.num_iterations);
   }
+}
+
+TEST(PoseOptimizer, NonFiniteOrUnweightedMatchesAreOutliers) {
+  std::mt19937 rng(15);
+  const Rigid3 true_cam_from_world = TestCamFromWorld();
+  SyntheticMatches matches = MakeMatches(true_cam_from_world, 100, 0.5, 0.0, rng);
+  matches.observations[0].pixel.x() = std::numeric_limits<double>::quiet_NaN();
+  matches.observations[1].point_world.z() = std::numeric_limits<double>::infinity();
+  matches.observations[2].inv_sigma2 = 0.0;  // would otherwise have chi2 = 0 and look perfect
+  matches.observations[3].u_right = std::numeric_limits<double>::quiet_NaN();
+  const PoseOptimizationResult result =
+      OptimizePose(Perturb(true_cam_from_world, 0.05, 0.05, rng), TestIntrinsics(), matches.observations);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_TRUE(matches.observations[i].outlier) << i;
+  }
+  EXPECT_EQ(result.num_inliers, 96);
+  EXPECT_TRUE(result.cam_from_world.IsFinite());
+  EXPECT_LT(TranslationError(result.cam_from_world, true_cam_from_world), 0.01);
 }
 
 TEST(PoseOptimizer, Timing) {

@@ -73,7 +73,8 @@ struct PoseOptimizerOptions {
 struct PoseOptimizationResult {
   Rigid3 cam_from_world;   // optimised (the initial pose when not optimised)
   bool optimized = false;  // false: too few observations, pose untouched
-  int num_inliers = 0;     // observations not flagged outlier after the last round
+  int num_inliers = 0;     // observations not flagged outlier after the last round (0 when not
+                           // optimised, as ORB-SLAM2 returns)
   int num_outliers = 0;
   int num_rounds = 0;      // rounds actually run
   int num_iterations = 0;  // solver iterations over all rounds
@@ -82,8 +83,9 @@ struct PoseOptimizationResult {
   double cpu_ms = 0.0;   // CPU time of the calling thread (the solvers run single-threaded by default)
 };
 
-// Optimises the pose; writes each observation's `outlier` flag. Never throws for bad geometry:
-// points behind the camera are outliers; a degenerate set returns the initial pose.
+// Optimises the pose; writes each observation's `outlier` flag (left untouched when not
+// optimised). Never throws for bad input: points behind the camera and matches with non-finite
+// values or a non-positive weight are outliers; a degenerate set returns the initial pose.
 PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
                                     const ProjectionIntrinsics& intrinsics,
                                     std::vector<PoseObservation>& observations,
