@@ -60,7 +60,11 @@ void SaveCloudFiles(const Cloud& cloud, const std::string& pcd_path, const std::
   }
   {
     AtomicPath ply(ply_path);
-    if (pcl::io::savePLYFileBinary(ply.temp(), cloud) != 0) throw OutputError(ply_path + ": PLY write failed");
+    // No "camera" element: PCL's own reader warns about it and other tools ignore it.
+    pcl::PLYWriter writer;
+    if (writer.write(ply.temp(), cloud, /*binary=*/true, /*use_camera=*/false) != 0) {
+      throw OutputError(ply_path + ": PLY write failed");
+    }
     ply.Commit();
   }
 }

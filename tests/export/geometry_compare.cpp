@@ -32,8 +32,16 @@ double NearestNeighbour::Distance(const Eigen::Vector3d& query) const {
   // max_ring_ the rings have left the points' bounding box.
   const int far_ring = max_ring_ + int(std::ceil(
                                        (query - points_.front()).cwiseAbs().maxCoeff() / cell_));
+  // Far from the points the rings hold more (empty) cells than there are points: from
+  // there a linear scan is cheaper and just as exact.
+  size_t cells_scanned = 0;
   for (int r = 0; r <= far_ring; ++r) {
     if (r > 0 && (r - 1) * cell_ > std::sqrt(best_sq)) break;
+    cells_scanned += size_t(24) * r * r + 2;
+    if (cells_scanned > 4 * points_.size() + 64) {
+      for (const Eigen::Vector3d& p : points_) best_sq = std::min(best_sq, (p - query).squaredNorm());
+      break;
+    }
     for (int dx = -r; dx <= r; ++dx) {
       for (int dy = -r; dy <= r; ++dy) {
         const bool face = std::abs(dx) == r || std::abs(dy) == r;

@@ -77,8 +77,8 @@ TEST(ExportGolden, MatchesGoldenOutputs) {
   ExportOptions options;
   options.dense_voxel = 0.04;
   options.octomap_resolution = 0.1;
-  options.tsdf_voxel = 0.04;
-  options.tsdf_sdf_trunc = 0.12;
+  options.tsdf_voxel = 0.08;
+  options.tsdf_sdf_trunc = 0.24;
   options.ellipsoid_slices = 12;
   options.ellipsoid_stacks = 6;
   options.show_progress = false;

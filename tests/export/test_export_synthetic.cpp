@@ -195,21 +195,23 @@ TEST_F(ExportSynthetic, OctomapOccupiedVoxelsCoverTheSurfacesAndTheCameraPathIsF
       covered += hit;
     }
     EXPECT_GT(double(covered) / samples.size(), 0.98) << name;
-    // Free space along the camera path and in front of the cameras.
-    for (size_t k = 0; k + 1 < map_->keyframes.size(); ++k) {
-      for (double s : {0.0, 0.5}) {
+    // Free space: every keyframe's own position (rays start there), and the path
+    // between keyframes carried 0.5 m ahead into what the cameras saw.
+    for (size_t k = 0; k < map_->keyframes.size(); ++k) {
+      const Eigen::Vector3d origin = map_->keyframes[k].world_from_cam.translation();
+      const auto occ = tree.Occupancy(origin);
+      ASSERT_TRUE(occ.has_value()) << name << " keyframe " << k << " position unknown";
+      EXPECT_LT(*occ, 0.5) << name << " keyframe " << k;
+      if (k + 1 == map_->keyframes.size()) continue;
+      for (double s : {0.25, 0.5, 0.75}) {
         const Eigen::Vector3d p = Rigid3::Interpolate(map_->keyframes[k].world_from_cam,
-                                                      map_->keyframes[k + 1].world_from_cam, s)
-                                      .translation();
-        const auto occ = tree.Occupancy(p);
-        ASSERT_TRUE(occ.has_value()) << name << " camera path point " << p.transpose() << " unknown";
-        EXPECT_LT(*occ, 0.5) << name << " camera path point " << p.transpose();
+                                                      map_->keyframes[k + 1].world_from_cam, s) *
+                                  Eigen::Vector3d(0, 0, 0.5);
+        const auto ahead = tree.Occupancy(p);
+        ASSERT_TRUE(ahead.has_value()) << name << " path point " << p.transpose() << " unknown";
+        EXPECT_LT(*ahead, 0.5) << name << " path point " << p.transpose();
       }
     }
-    const Rigid3& first = map_->keyframes.front().world_from_cam;
-    const auto ahead = tree.Occupancy(first * Eigen::Vector3d(0, 0, 0.8));
-    ASSERT_TRUE(ahead.has_value());
-    EXPECT_LT(*ahead, 0.5);
     EXPECT_GT(tree.NumFreeLeaves(), occupied.size());
   }
 }
@@ -267,21 +269,29 @@ TEST(EllipsoidMesh, VerticesSatisfyTheQuadricAndTheMeshIsClosed) {
 
 TEST_F(ExportSynthetic, EllipsoidFilesHoldOneClosedMeshPerObject) {
   const int per_object = 2 + 15 * 32;
+  const auto worst_quadric_error = [&](const std::vector<Eigen::Vector3d>& vertices, size_t k) {
+    const ObjectData& object = map_->objects[k];
+    const Eigen::Matrix3d r_t = object.rotation.toRotationMatrix().transpose();
+    double worst = 0;
+    for (int i = 0; i < per_object; ++i) {
+      const Eigen::Vector3d& v = vertices[k * per_object + i];
+      worst = std::max(worst, std::abs((r_t * (v - object.center)).cwiseQuotient(object.axes).squaredNorm() - 1));
+    }
+    return worst;
+  };
   for (const char* name : {"ellipsoids.ply", "ellipsoids.obj"}) {
     const TriangleMeshData mesh = ReadTriangleMeshFile(Out(name));
     ASSERT_EQ(mesh.vertices.size(), size_t(per_object) * map_->objects.size()) << name;
     ASSERT_EQ(mesh.triangles.size(), size_t(2 * 32 * 15) * map_->objects.size()) << name;
     ASSERT_EQ(mesh.colors.size(), mesh.vertices.size()) << name;
     for (size_t k = 0; k < map_->objects.size(); ++k) {
-      const ObjectData& object = map_->objects[k];
-      const Eigen::Matrix3d r_t = object.rotation.toRotationMatrix().transpose();
-      double worst = 0;
       for (int i = 0; i < per_object; ++i) {
-        const Eigen::Vector3d& v = mesh.vertices[k * per_object + i];
-        worst = std::max(worst, std::abs((r_t * (v - object.center)).cwiseQuotient(object.axes).squaredNorm() - 1));
-        ASSERT_EQ(mesh.colors[k * per_object + i], CategoryColor(object.category)) << name;
+        ASSERT_EQ(mesh.colors[k * per_object + i], CategoryColor(map_->objects[k].category)) << name;
       }
-      EXPECT_LT(worst, 1e-6) << name << " object " << object.id;
+      // The PLY holds doubles; Open3D's OBJ reader (tinyobjloader) parses floats, which
+      // limits what it can show for a 1 cm axis to ~1e-5.
+      EXPECT_LT(worst_quadric_error(mesh.vertices, k), std::string(name) == "ellipsoids.ply" ? 1e-6 : 1e-4)
+          << name << " object " << map_->objects[k].id;
     }
   }
   // Groups and materials.
@@ -289,11 +299,22 @@ TEST_F(ExportSynthetic, EllipsoidFilesHoldOneClosedMeshPerObject) {
   std::vector<std::string> groups;
   std::string line;
   bool mtllib = false;
+  std::vector<Eigen::Vector3d> obj_vertices;  // parsed in double precision
   while (std::getline(obj, line)) {
     if (line.rfind("g ", 0) == 0) groups.push_back(line.substr(2));
+    if (line.rfind("v ", 0) == 0) {
+      std::istringstream v(line.substr(2));
+      Eigen::Vector3d p;
+      v >> p.x() >> p.y() >> p.z();
+      obj_vertices.push_back(p);
+    }
     mtllib |= line == "mtllib ellipsoids.mtl";
   }
   EXPECT_TRUE(mtllib);
+  ASSERT_EQ(obj_vertices.size(), size_t(per_object) * map_->objects.size());
+  for (size_t k = 0; k < map_->objects.size(); ++k) {
+    EXPECT_LT(worst_quadric_error(obj_vertices, k), 1e-6) << "ellipsoids.obj object " << map_->objects[k].id;
+  }
   EXPECT_EQ(groups, (std::vector<std::string>{"object_0_cup", "object_5_cell_phone"}));
   std::ifstream mtl(Out("ellipsoids.mtl"));
   std::stringstream mtl_text;
