@@ -315,12 +315,20 @@ void Tracker::AddObjectGuidedMatches(Frame& frame) {
       MapPoint* p = candidates[size_t(matches[k])];
       // Accept only matches consistent with the predicted pose (generous window), so a
       // wrong descriptor match inside the box cannot pull the pose away.
+      // The gate is the frame-to-frame search window at the keypoint's level, and the
+      // level must agree with the one the point's distance predicts.
       const Eigen::Vector3d pc = frame.cam_from_world * p->position;
       if (pc.z() <= 0) continue;
-      const cv::Point2f& kp = frame.features.keypoints_undistorted[size_t(free_keypoints[k])].pt;
-      const double du = pinhole_.fx * pc.x() / pc.z() + pinhole_.cx - kp.x;
-      const double dv = pinhole_.fy * pc.y() / pc.z() + pinhole_.cy - kp.y;
-      if (du * du + dv * dv > 40.0 * 40.0) continue;
+      const cv::KeyPoint& kp = frame.features.keypoints_undistorted[size_t(free_keypoints[k])];
+      const float distance = float((p->position - frame.cam_from_world.Inverse().translation()).norm());
+      if (std::abs(kp.octave - p->PredictScale(distance, frame.features.scales)) > 1) continue;
+      const double du = pinhole_.fx * pc.x() / pc.z() + pinhole_.cx - kp.pt.x;
+      const double dv = pinhole_.fy * pc.y() / pc.z() + pinhole_.cy - kp.pt.y;
+      const double gate = 2.0 * kFrameToFrameRadius * frame.features.scales.scale_factors[size_t(kp.octave)];
+      if (du * du + dv * dv > gate * gate) continue;
+      if (frame.features.HasDepth(size_t(free_keypoints[k])) &&
+          std::abs(frame.features.depth[size_t(free_keypoints[k])] - pc.z()) > 0.1 * pc.z())
+        continue;
       frame.points[size_t(free_keypoints[k])] = p;
       p->last_frame_seen = frame.id;
     }
