@@ -31,7 +31,7 @@ voom_test(core voom_core opencv_calib3d)
 voom_test(io voom_io)
 voom_test(eval voom_eval)
 voom_test(objects voom_objects)
-voom_test(features voom_features)
+voom_test(features voom_features voom_io)  # io: real TUM frames in the tests
 voom_test(map voom_map)
 voom_test(tracking voom_tracking)
 voom_test(mapping voom_mapping)
