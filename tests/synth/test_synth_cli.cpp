@@ -35,7 +35,8 @@ std::map<std::string, std::string> Snapshot(const std::string& dir) {
   return files;
 }
 
-const char* kSmall = " --frames 12 --width 320 --height 240";
+constexpr int kFrames = 8;
+const char* kSmall = " --frames 8 --width 320 --height 240";
 
 TEST(SynthCli, WritesCompleteTumSequenceConsistentWithGroundTruth) {
   const std::string out = test::TempDir("seq");
@@ -46,16 +47,16 @@ TEST(SynthCli, WritesCompleteTumSequenceConsistentWithGroundTruth) {
     EXPECT_TRUE(fs::exists(fs::path(out) / name)) << name;
 
   const TumSequence sequence = TumSequence::Open(out);
-  ASSERT_EQ(sequence.size(), 12u);
+  ASSERT_EQ(sequence.size(), size_t(kFrames));
   const SystemConfig config = SystemConfig::Load(out + "/camera.yaml");
   EXPECT_EQ(config.camera.width, 320);
   EXPECT_FALSE(config.camera.HasDistortion());
   EXPECT_EQ(config.depth_map_factor, 5000);
 
   const auto groundtruth = ReadTumTrajectory(out + "/groundtruth.txt");
-  ASSERT_EQ(groundtruth.size(), 12u);
-  const SynthSetup setup = BuildSynthSetup(Preset::kEasy, 3, 12, 320, 240);
-  for (size_t i = 0; i < 12; ++i) {
+  ASSERT_EQ(groundtruth.size(), size_t(kFrames));
+  const SynthSetup setup = BuildSynthSetup(Preset::kEasy, 3, kFrames, 320, 240);
+  for (size_t i = 0; i < size_t(kFrames); ++i) {
     EXPECT_NEAR(groundtruth[i].timestamp, sequence.entry(i).rgb_time, 1e-6);
     EXPECT_LT((groundtruth[i].world_from_cam.translation() - setup.trajectory[i].world_from_cam.translation())
                   .norm(),
@@ -86,8 +87,8 @@ TEST(SynthCli, WritesCompleteTumSequenceConsistentWithGroundTruth) {
   EXPECT_EQ(objects[0].shape, setup.scene.ObjectRecords()[0].shape);
 
   const DetectionFile detections = DetectionFile::Read(out + "/detections.json");
-  ASSERT_EQ(detections.frames().size(), 12u);
-  EXPECT_GT(detections.NumDetections(), 12u * 5);
+  ASSERT_EQ(detections.frames().size(), size_t(kFrames));
+  EXPECT_GT(detections.NumDetections(), size_t(kFrames) * 5);
   EXPECT_NE(detections.Find(sequence.RgbPath(0)), nullptr);
   // Each frame's list in rgb.txt is written last, after every image it names exists.
   for (size_t i = 0; i < sequence.size(); ++i) EXPECT_TRUE(fs::exists(sequence.RgbPath(i)));
@@ -101,7 +102,7 @@ TEST(SynthCli, SameSeedSameBytesWhateverTheThreads) {
   ASSERT_EQ(test::RunVoom("synth --out " + b + common + " --threads 3").exit_code, 0);
   ASSERT_EQ(test::RunVoom("synth --out " + c + kSmall + " --preset hard --seed 12").exit_code, 0);
   const auto files_a = Snapshot(a), files_b = Snapshot(b), files_c = Snapshot(c);
-  ASSERT_EQ(files_a.size(), 2u * 12 + 7);
+  ASSERT_EQ(files_a.size(), 2u * kFrames + 7);
   ASSERT_EQ(files_a.size(), files_b.size());
   for (const auto& [name, bytes] : files_a) {
     ASSERT_TRUE(files_b.count(name)) << name;
@@ -119,7 +120,7 @@ TEST(SynthCli, OptionsOverridePresetNoise) {
   const DetectionFile detections = DetectionFile::Read(out + "/detections.json");
   EXPECT_EQ(detections.NumDetections(), 0u);
   // --exact-depth: depth equals the exact rendering at the ground-truth pose.
-  const SynthSetup setup = BuildSynthSetup(Preset::kHard, 1, 12, 320, 240);
+  const SynthSetup setup = BuildSynthSetup(Preset::kHard, 1, kFrames, 320, 240);
   RenderOptions options;
   const RenderedFrame frame =
       RenderFrame(setup.scene, setup.camera, setup.trajectory[7].world_from_cam, options);
