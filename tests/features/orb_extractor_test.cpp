@@ -178,11 +178,11 @@ TEST(OrbExtractor, RealImagesAreWellDistributedAndFast) {
   }
   std::printf("[ timing ] ORB extraction 640x480: CPU median %.2f ms p90 %.2f ms; wall median %.2f ms p90 %.2f ms "
               "(wall medians: pyramid %.2f, fast %.2f, quadtree %.2f, orientation %.2f, blur %.2f, descriptors %.2f)\n",
-              Percentile(cpu, 0.5), Percentile(cpu, 0.9), Percentile(total, 0.5), Percentile(total, 0.9), Percentile(stages[0], 0.5), Percentile(stages[1], 0.5),
-              Percentile(stages[2], 0.5), Percentile(stages[3], 0.5), Percentile(stages[4], 0.5),
-              Percentile(stages[5], 0.5));
-  // Loose bound only: the machine is shared; the figure above is what matters.
-  EXPECT_LT(Percentile(total, 0.5), 60.0);
+              Percentile(cpu, 0.5), Percentile(cpu, 0.9), Percentile(total, 0.5), Percentile(total, 0.9),
+              Percentile(stages[0], 0.5), Percentile(stages[1], 0.5), Percentile(stages[2], 0.5),
+              Percentile(stages[3], 0.5), Percentile(stages[4], 0.5), Percentile(stages[5], 0.5));
+  // Loose bound only (the machine is shared); the figure printed above is what matters.
+  EXPECT_LT(Percentile(cpu, 0.5), 40.0);
 }
 
 }  // namespace
