@@ -1,6 +1,7 @@
 // `voom eval`: trajectory accuracy (ATE / RPE with the TUM benchmark's semantics) and
 // object-map accuracy (3D IoU matching against ground-truth objects).
 #include <cstdio>
+#include <optional>
 #include <memory>
 #include <string>
 
@@ -45,6 +46,9 @@ int RunEval(const EvalArgs& args) {
 
   nlohmann::json report = nlohmann::json::object();
   std::string text;
+  // The estimate lives in its own world frame (the first camera); with a trajectory given,
+  // the estimated objects are brought into the ground-truth frame by the ATE alignment.
+  std::optional<Sim3Alignment> gt_from_est;
   if (trajectory) {
     const AlignmentMode mode = ParseAlignmentMode(args.align);
     // Parse the delta before reading files so a typo fails fast.
@@ -59,6 +63,7 @@ int RunEval(const EvalArgs& args) {
     ate_options.offset = args.offset;
     ate_options.align = mode;
     const AteResult ate = ComputeAte(gt, est, ate_options);
+    gt_from_est = ate.gt_from_est;
     report["align"] = AlignmentModeName(mode);
     report["ate"] = AteToJson(ate);
     text += FormatAte(ate, mode);
@@ -67,7 +72,12 @@ int RunEval(const EvalArgs& args) {
       // Under Sim(3) the estimate's scale is unknown: its relative motions are rescaled by
       // the ATE scale, as evaluate_rpe.py --scale would.
       rpe_options.scale = ate.gt_from_est.scale;
-      const RpeResult rpe = ComputeRpe(gt, est, rpe_options);
+      RpeResult rpe;
+      try {
+        rpe = ComputeRpe(gt, est, rpe_options);
+      } catch (const InputError& e) {
+        throw InputError(std::string(e.what()) + " (a shorter --rpe-delta or --no-rpe avoids this)");
+      }
       report["rpe"] = RpeToJson(rpe);
       text += FormatRpe(rpe);
     }
@@ -77,7 +87,16 @@ int RunEval(const EvalArgs& args) {
     options.min_iou = args.min_iou;
     options.same_category = args.match_category;
     const auto gt = ReadObjectFile(args.objects_gt);
-    const auto est = ReadObjectFile(args.objects);
+    auto est = ReadObjectFile(args.objects);
+    if (gt_from_est) {
+      for (ObjectRecord& o : est) {
+        o.center = gt_from_est->Apply(o.center);
+        o.axes *= gt_from_est->scale;
+        o.rotation = Eigen::Quaterniond(gt_from_est->rotation) * o.rotation;
+      }
+      report["objects_aligned_by_trajectory"] = true;
+      text += "objects aligned to the ground truth by the trajectory alignment\n";
+    }
     const eval::ObjectEvalResult result = eval::EvaluateObjects(gt, est, options);
     report["objects"] = ObjectEvalToJson(result);
     text += FormatObjectEval(result);

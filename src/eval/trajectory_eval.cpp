@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <stdexcept>
@@ -297,10 +298,14 @@ RpeResult ComputeRpe(const std::vector<StampedPose>& groundtruth, const std::vec
     trans.push_back(p.trans_error);
     rot_deg.push_back(p.rot_error_rad * 180.0 / M_PI);
   }
-  if (result.pairs.size() < 2)
-    throw InputError("RPE: fewer than 2 pose pairs " + std::to_string(options.delta) + DeltaUnitName(options.unit) +
-                     " apart have ground truth within " + std::to_string(gt_max_time_difference) +
-                     " s: do the files belong to the same sequence, and is the delta shorter than the trajectory?");
+  if (result.pairs.size() < 2) {
+    char message[256];
+    std::snprintf(message, sizeof(message),
+                  "RPE: fewer than 2 pose pairs %g %s apart have ground truth within %g s: do the files belong to "
+                  "the same sequence, and is the delta shorter than the trajectory?",
+                  options.delta, DeltaUnitName(options.unit), gt_max_time_difference);
+    throw InputError(message);
+  }
   result.trans = ComputeErrorStats(trans);
   result.rot_deg = ComputeErrorStats(rot_deg);
   return result;
