@@ -115,7 +115,7 @@ class KeyFrame {
   void AddPoint(MapPoint* point, int index) { points[size_t(index)] = point; }
   void ErasePoint(MapPoint* point);
   std::vector<MapPoint*> MapPoints() const;  // good points, by id
-  // Points observed by at least `min_observations` keyframes.
+  // Points with NumObservations() >= min_observations (depth observations count twice).
   int TrackedPoints(int min_observations) const;
   // Recomputes the covisibility edges (>= 15 shared points, or the best one) and attaches
   // this keyframe to the spanning tree the first time.
