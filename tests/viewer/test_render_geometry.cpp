@@ -128,7 +128,9 @@ TEST(RenderGeometry, EllipsoidCoversItsProjectedConic) {
   const int area = cv::countNonZero(analytic);
   ASSERT_GT(area, 2000) << "the test ellipse should be a sizeable part of the image";
   ASSERT_LT(area, view.width * view.height / 2);
-  EXPECT_GE(Iou(rendered, analytic), 0.95);
+  const double iou = Iou(rendered, analytic);
+  std::printf("ellipsoid silhouette vs analytic conic: IoU %.4f over %d px\n", iou, area);
+  EXPECT_GE(iou, 0.95);
   // Non-vacuous: the same ellipse shifted by a few pixels must score clearly worse.
   cv::Mat shifted = cv::Mat::zeros(analytic.size(), CV_8U);
   analytic(cv::Rect(0, 0, analytic.cols - 12, analytic.rows)).copyTo(shifted(cv::Rect(12, 0, analytic.cols - 12, analytic.rows)));

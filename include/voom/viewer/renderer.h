@@ -68,7 +68,7 @@ struct RendererOptions {
   int width = 1280, height = 960;
   int samples = 4;  // MSAA samples, clamped to GL_MAX_SAMPLES; 0 or 1 = no anti-aliasing
   EglPlatform platform = EglPlatform::kAuto;
-  int sphere_slices = 96;  // ellipsoid tessellation: longitude segments (stacks = half)
+  int sphere_slices = 64;  // ellipsoid tessellation: longitude segments (stacks = half); silhouette within 0.12%
 };
 
 // Owns the EGL context, framebuffers, shaders and the uploaded scene. Geometry is
