@@ -9,9 +9,11 @@ find_package(PCL 1.10 REQUIRED COMPONENTS common io filters)
 unset(CMAKE_DISABLE_FIND_PACKAGE_VTK)
 find_package(octomap REQUIRED)
 find_package(Open3D REQUIRED)
+# Open3D and OctoMap parallelise with OpenMP; export sets their thread count.
+find_package(OpenMP REQUIRED COMPONENTS CXX)
 
 target_include_directories(voom_export SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OCTOMAP_INCLUDE_DIRS})
 target_compile_definitions(voom_export PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(voom_export PRIVATE
   ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES} ${PCL_FILTERS_LIBRARIES}
-  ${OCTOMAP_LIBRARIES} Open3D::Open3D)
+  ${OCTOMAP_LIBRARIES} Open3D::Open3D OpenMP::OpenMP_CXX)

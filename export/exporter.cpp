@@ -1,7 +1,11 @@
 // Export orchestration: options, product list, sequence folder, timing. The products
 // themselves live in one translation unit per library (pcl_clouds.cpp,
 // octomap_export.cpp, tsdf_export.cpp) to keep the heavy headers apart.
+#include <omp.h>
+
 #include <chrono>
+#include <cstdlib>
+#include <ctime>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -88,6 +92,7 @@ void ExportOptions::Check() const {
   if (tsdf_sdf_trunc < tsdf_voxel) {
     throw ConfigError("export option --tsdf-trunc must be at least one TSDF voxel (--tsdf-voxel)");
   }
+  if (threads < 0) throw ConfigError("export option --threads must be >= 0");
   if (ellipsoid_slices < 3 || ellipsoid_stacks < 2) {
     throw ConfigError("export options: ellipsoid meshes need >= 3 slices and >= 2 stacks");
   }
@@ -147,6 +152,13 @@ std::vector<ProductReport> ExportMap(const MapData& map, const std::string& sequ
   // waste the products already done only if the user had to re-run them.
   if (needs_images) CheckKeyframeImages(map, sequence_dir);
   EnsureDirectory(out_dir);
+  if (options.threads > 0) {
+    // Open3D sizes its parallel loops by the physical core count unless OMP_NUM_THREADS
+    // is set (utility::EstimateMaxThreads), so the setting has to go through the
+    // environment as well as the OpenMP runtime.
+    setenv("OMP_NUM_THREADS", std::to_string(options.threads).c_str(), 1);
+    omp_set_num_threads(options.threads);
+  }
 
   const auto path = [&](const char* name) { return (fs::path(out_dir) / name).string(); };
   std::vector<ProductReport> reports;
@@ -154,6 +166,7 @@ std::vector<ProductReport> ExportMap(const MapData& map, const std::string& sequ
     ProductReport report;
     report.product = product;
     const auto start = std::chrono::steady_clock::now();
+    const std::clock_t cpu_start = std::clock();
     switch (product) {
       case ExportProduct::kSparse:
         report.summary = ExportSparseCloud(map, out_dir);
@@ -177,6 +190,7 @@ std::vector<ProductReport> ExportMap(const MapData& map, const std::string& sequ
         break;
     }
     report.seconds = MillisecondsSince(start) / 1000.0;
+    report.cpu_seconds = double(std::clock() - cpu_start) / CLOCKS_PER_SEC;
     reports.push_back(std::move(report));
   }
   return reports;

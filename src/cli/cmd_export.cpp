@@ -38,11 +38,12 @@ int RunExport(const ExportArgs& args) {
                map.keyframes.size(), map.points.size(), map.objects.size(), args.out.c_str());
   const std::vector<ProductReport> reports = ExportMap(map, sequence_dir, args.out, products, options);
   double total = 0;
-  std::printf("%-11s %9s  %s\n", "product", "time (s)", "result");
+  std::printf("%-11s %9s %9s  %s\n", "product", "time (s)", "cpu (s)", "result");
   for (const ProductReport& r : reports) {
     total += r.seconds;
-    std::printf("%-11s %9.2f  %s\n", ExportProductName(r.product), r.seconds, r.summary.c_str());
-    for (const std::string& file : r.files) std::printf("%-11s %9s    %s\n", "", "", file.c_str());
+    std::printf("%-11s %9.2f %9.2f  %s\n", ExportProductName(r.product), r.seconds, r.cpu_seconds,
+                r.summary.c_str());
+    for (const std::string& file : r.files) std::printf("%-11s %9s %9s    %s\n", "", "", "", file.c_str());
   }
   std::printf("%-11s %9.2f\n", "total", total);
   return 0;
@@ -86,6 +87,8 @@ void AddExportCommand(CLI::App& app, CommandAction& action) {
   sub->add_option("--tsdf-trunc", o.tsdf_sdf_trunc, "TSDF truncation distance, metres")->capture_default_str();
   sub->add_option("--ellipsoid-slices", o.ellipsoid_slices, "ellipsoid mesh meridians")->capture_default_str();
   sub->add_option("--ellipsoid-stacks", o.ellipsoid_stacks, "ellipsoid mesh bands")->capture_default_str();
+  sub->add_option("--threads", o.threads, "OpenMP threads for TSDF and OctoMap (0 = one per core)")
+      ->capture_default_str();
   sub->add_flag("--quiet", args->quiet, "no progress bars");
   sub->callback([args, &action] { action = [args] { return RunExport(*args); }; });
 }

@@ -2,6 +2,7 @@
 // all five products at default settings. Prints the per-product timing figures.
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -68,21 +69,28 @@ TEST(ExportRealData, AllProductsOnEveryFrameOfFr1Rpy) {
 
   ExportOptions options;
   options.show_progress = false;
-  const auto reports = ExportMap(map, dir, out, AllExportProducts(), options);
+  options.threads = 1;  // the test machine is shared: see ExportOptions::threads
+  // VOOM_EXPORT_REAL_WHAT=tsdf (say) times one product by hand.
+  const char* what = std::getenv("VOOM_EXPORT_REAL_WHAT");
+  const auto products = what ? ParseExportProducts(what) : AllExportProducts();
+  const auto reports = ExportMap(map, dir, out, products, options);
   double total = 0;
   for (const ProductReport& r : reports) {
     total += r.seconds;
-    std::printf("[ figures ] %-10s %6.2f s  %s\n", ExportProductName(r.product), r.seconds, r.summary.c_str());
+    std::printf("[ figures ] %-10s %6.2f s (cpu %6.2f s)  %s\n", ExportProductName(r.product), r.seconds,
+                r.cpu_seconds, r.summary.c_str());
   }
   std::printf("[ figures ] total      %6.2f s\n", total);
   EXPECT_LT(total, 60.0);
+  if (what) return;
 
   // Outputs are non-empty and lie in the room around the trajectory (an office: a few
-  // metres across). A wrong pose convention would throw points tens of metres away.
+  // metres across; a 4 m reading at the image corner is 5 m from the camera). A wrong
+  // pose convention would throw points tens of metres away.
   Eigen::AlignedBox3d path;
   for (const auto& k : map.keyframes) path.extend(k.world_from_cam.translation());
   const auto inside = [&](const Eigen::Vector3d& p) {
-    return (p - path.center()).cwiseAbs().maxCoeff() < 4.0 + path.sizes().maxCoeff();
+    return (p - path.center()).cwiseAbs().maxCoeff() < 5.2 + path.sizes().maxCoeff();
   };
   const CloudData dense = ReadPointCloudFile(out + "/dense.pcd");
   EXPECT_GT(dense.points.size(), 100000u);

@@ -55,6 +55,11 @@ struct ExportOptions {
   // Ellipsoid mesh resolution: UV sphere with `slices` meridians and `stacks` bands.
   int ellipsoid_slices = 32;
   int ellipsoid_stacks = 16;
+  // OpenMP threads for Open3D's TSDF integration and OctoMap's ray casting; 0 = OpenMP's
+  // default (one per core). On a machine shared with other jobs, 1 avoids OpenMP's
+  // busy-waiting threads stalling each other (measured: TSDF 468 s with the default vs
+  // 36 s with 1 thread at a load of 14 on 2 cores).
+  int threads = 0;
   // Progress bars on stderr.
   bool show_progress = true;
 
@@ -65,7 +70,8 @@ struct ExportOptions {
 struct ProductReport {
   ExportProduct product = ExportProduct::kSparse;
   std::vector<std::string> files;  // written, absolute or as given
-  double seconds = 0;
+  double seconds = 0;               // wall clock
+  double cpu_seconds = 0;           // process CPU time (all threads)
   std::string summary;             // e.g. "1234567 points -> 345678 voxels"
 };
 
