@@ -448,15 +448,23 @@ void DrawLegend(cv::Mat& image, const PreparedScene& scene, const RenderOptions&
     }
   };
   auto bgr = [](const Rgb& c) { return cv::Vec3b(c[2], c[1], c[0]); };
-  if (!scene.legend.empty()) {
+  // Many categories would run off the image: keep what fits above the caption.
+  std::vector<PreparedScene::LegendEntry> legend = scene.legend;
+  const int max_entries = std::max(1, (image.rows - 4 * pad - line_height) / line_height);
+  if (static_cast<int>(legend.size()) > max_entries) {
+    const size_t hidden = legend.size() - static_cast<size_t>(max_entries - 1);
+    legend.resize(static_cast<size_t>(max_entries - 1));
+    legend.push_back({"+" + std::to_string(hidden) + " more", dark ? Rgb{28, 30, 36} : Rgb{250, 250, 250}, false});
+  }
+  if (!legend.empty()) {
     int text_width = 0;
-    for (const auto& e : scene.legend) text_width = std::max(text_width, TextWidth(e.label, scale));
+    for (const auto& e : legend) text_width = std::max(text_width, TextWidth(e.label, scale));
     const int x0 = pad, y0 = pad;
     const int w = pad + swatch * 2 + pad + text_width + pad;
-    const int h = pad + line_height * static_cast<int>(scene.legend.size()) - 4 * scale + pad;
+    const int h = pad + line_height * static_cast<int>(legend.size()) - 4 * scale + pad;
     blend_box(x0, y0, x0 + w, y0 + h);
     int y = y0 + pad;
-    for (const auto& e : scene.legend) {
+    for (const auto& e : legend) {
       const int sx = x0 + pad;
       const cv::Vec3b color = bgr(e.color);
       const int sw = e.line ? 2 * swatch : swatch;
