@@ -15,6 +15,7 @@
 #include "voom/core/progress.h"
 #include "voom/io/tum_sequence.h"
 #include "voom/mapping/slam_system.h"
+#include "voom/viewer/snapshot.h"
 
 
 namespace voom::cli {
@@ -128,7 +129,13 @@ int Run(const RunArgs& args) {
   WriteObjectFile((out / "objects.json").string(), system.ExportObjects(), true);
   const RunStats stats = system.Stats();
   WriteStats((out / "stats.json").string(), stats, wall, duration, config, objects_enabled);
-  if (args.snapshot) spdlog::warn("--snapshot: the renderer is not wired in yet");
+  if (args.snapshot) {
+    viewer::RenderOptions render;
+    render.trajectory_path = (out / "trajectory.txt").string();
+    if (fs::exists(sequence.GroundTruthPath())) render.groundtruth_path = sequence.GroundTruthPath();
+    render.Check();
+    viewer::RenderSnapshot(map, render, (out / "snapshot.png").string());
+  }
 
   std::printf("frames %zu, tracked %zu, lost %zu, relocalised %zu, keyframes %zu, map points %zu, objects %zu\n",
               stats.frames, stats.tracked, stats.lost, stats.relocalised, stats.keyframes, stats.map_points,

@@ -448,7 +448,7 @@ void LocalMapper::CullKeyFrames(KeyFrame* keyframe) {
       if (!p || p->bad) continue;
       if (!f.IsClose(i)) continue;
       ++considered;
-      if (p->NumObservations() <= 3) continue;
+      if (p->observations.size() <= 3) continue;
       const int level = f.keypoints_undistorted[i].octave;
       int seen = 0;
       for (const auto& [other, index] : p->observations) {

@@ -148,6 +148,24 @@ void ObjectLandmarks::ProcessKeyFrame(KeyFrame* keyframe) {
   }
 }
 
+namespace {
+constexpr size_t kMinExportedObservations = 2;
+}
+
+std::vector<ObjectData> ObjectLandmarks::ToData() const {
+  std::vector<ObjectData> out;
+  for (ObjectData& o : objects_.ToData())
+    if (o.observations.size() >= kMinExportedObservations) out.push_back(std::move(o));
+  return out;
+}
+
+std::vector<ObjectRecord> ObjectLandmarks::ToRecords() const {
+  std::vector<ObjectRecord> out;
+  for (ObjectRecord& o : objects_.ToRecords())
+    if (size_t(o.observations) >= kMinExportedObservations) out.push_back(std::move(o));
+  return out;
+}
+
 void ObjectLandmarks::FinalRefine() {
   std::vector<std::pair<int64_t, Rigid3>> poses;
   {

@@ -36,9 +36,11 @@ class ObjectLandmarks : public ObjectGuide {
   // Re-optimises every object against the final keyframe poses.
   void FinalRefine();
 
-  std::vector<ObjectData> ToData() const { return objects_.ToData(); }
-  std::vector<ObjectRecord> ToRecords() const { return objects_.ToRecords(); }
-  size_t NumObjects() const { return objects_.size(); }
+  // Exported objects: those confirmed by at least two keyframes (a single-view hypothesis
+  // that no later keyframe confirmed is not an object of the map).
+  std::vector<ObjectData> ToData() const;
+  std::vector<ObjectRecord> ToRecords() const;
+  size_t NumObjects() const { return ToData().size(); }
   size_t NumFilteredDetections() const { return filtered_; }
   size_t NumRejectedDetections() const { return rejected_; }
 

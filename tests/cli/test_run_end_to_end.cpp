@@ -1,0 +1,180 @@
+// End-to-end tests of `voom run` through the binary: accuracy on synthetic and real
+// sequences, the output contract, determinism and bad input.
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "support/test_support.h"
+#include "voom/io/trajectory.h"
+#include "voom/map/map_data.h"
+
+namespace voom {
+namespace {
+
+namespace fs = std::filesystem;
+using test::RunVoom;
+using test::TempDir;
+
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+nlohmann::json Eval(const std::string& args) {
+  const auto r = RunVoom("eval " + args + " --json");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  return nlohmann::json::parse(r.output);
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// One short synthetic sequence shared by the tests of this file.
+const std::string& SyntheticSequence() {
+  static const std::string dir = [] {
+    const std::string d = (fs::path(test::BinaryDir()) / "test_tmp" / "run_e2e_synth").string();
+    if (!fs::exists(fs::path(d) / "associations.txt")) {
+      const auto r = RunVoom("synth --out " + d + " --preset easy --frames 90 --seed 4");
+      EXPECT_EQ(r.exit_code, 0) << r.output;
+    }
+    return d;
+  }();
+  return dir;
+}
+
+TEST(RunEndToEnd, SyntheticEasyIsAccurateAndOutputsAreConsistent) {
+  const std::string seq = SyntheticSequence();
+  const std::string out = TempDir("out");
+  const auto r = RunVoom("run --sequence " + seq + " --out " + out + " --sequential");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+
+  const auto stats = ReadJson(out + "/stats.json");
+  EXPECT_EQ(stats["frames"], 90);
+  EXPECT_EQ(stats["lost_frames"], 0);
+  const auto trajectory = ReadTumTrajectory(out + "/trajectory.txt");
+  EXPECT_EQ(trajectory.size(), 90u);
+  // Synthetic depth is exact: the trajectory must be millimetre-accurate (measured ~1 mm).
+  const auto ate = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
+  EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.005);
+  const auto ate_kf = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out + "/keyframes.txt --no-rpe");
+  EXPECT_LT(ate_kf["ate"]["rmse"].get<double>(), 0.005);
+
+  // The map file holds what stats.json reports.
+  const MapData map = LoadMapFile(out + "/map.voom");
+  EXPECT_EQ(map.keyframes.size(), stats["keyframes"].get<size_t>());
+  EXPECT_EQ(map.points.size(), stats["map_points"].get<size_t>());
+  EXPECT_EQ(map.objects.size(), stats["objects"].get<size_t>());
+  EXPECT_EQ(ReadTumTrajectory(out + "/keyframes.txt").size(), map.keyframes.size());
+  ASSERT_GE(map.keyframes.size(), 2u);
+  for (const auto& kf : map.keyframes) {
+    EXPECT_TRUE(fs::exists(fs::path(map.sequence_dir) / kf.rgb_path)) << kf.rgb_path;
+    EXPECT_EQ(kf.keypoints.size(), kf.descriptors.size());
+  }
+  // Every point observation refers to a keyframe keypoint that refers back to the point.
+  for (const auto& p : map.points) {
+    for (const auto& o : p.observations) {
+      const KeyframeData* kf = map.FindKeyframe(o.keyframe_id);
+      ASSERT_NE(kf, nullptr);
+      EXPECT_EQ(kf->keypoint_point_ids.at(size_t(o.keypoint_index)), p.id);
+    }
+  }
+
+  // Objects: found where the ground truth puts them (after the trajectory alignment).
+  const auto objects = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out +
+                            "/trajectory.txt --no-rpe --objects-gt " + seq + "/objects_gt.json --objects " + out +
+                            "/objects.json");
+  EXPECT_GE(objects["objects"]["matched"].get<int>(), 6);
+  EXPECT_LT(objects["objects"]["mean_center_error"].get<double>(), 0.05);
+}
+
+TEST(RunEndToEnd, SequentialRunsAreDeterministic) {
+  const std::string seq = SyntheticSequence();
+  const std::string a = TempDir("a"), b = TempDir("b");
+  ASSERT_EQ(RunVoom("run --sequence " + seq + " --out " + a + " --sequential --max-frames 40").exit_code, 0);
+  ASSERT_EQ(RunVoom("run --sequence " + seq + " --out " + b + " --sequential --max-frames 40").exit_code, 0);
+  EXPECT_EQ(ReadFile(a + "/trajectory.txt"), ReadFile(b + "/trajectory.txt"));
+  EXPECT_EQ(ReadFile(a + "/objects.json"), ReadFile(b + "/objects.json"));
+  EXPECT_EQ(ReadTumTrajectory(a + "/trajectory.txt").size(), 40u);
+}
+
+TEST(RunEndToEnd, ThreadedRunTracksEveryFrame) {
+  const std::string seq = SyntheticSequence();
+  const std::string out = TempDir("out");
+  const auto r = RunVoom("run --sequence " + seq + " --out " + out + " --objects off");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(ReadTumTrajectory(out + "/trajectory.txt").size(), 90u);
+  const auto ate = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
+  EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.005);
+}
+
+TEST(RunEndToEnd, RealChunkTracksEveryFrame) {
+  VOOM_REQUIRE_DATA("tum_fr1_rpy_0_150");
+  const std::string seq = test::DataPath("tum_fr1_rpy_0_150");
+  for (const std::string mode : {"none", "full"}) {
+    const std::string out = TempDir(mode);
+    const std::string objects = mode == "none" ? " --detections none" : " --objects full";
+    const auto r = RunVoom("run --sequence " + seq + " --out " + out + " --sequential" + objects);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const auto stats = ReadJson(out + "/stats.json");
+    EXPECT_EQ(stats["lost_frames"], 0) << mode;
+    EXPECT_EQ(ReadTumTrajectory(out + "/trajectory.txt").size(), 150u) << mode;
+    // Measured 0.025 m (points only) and 0.027 m (objects full); ORB-SLAM2 gets 0.031 m.
+    const auto ate = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
+    EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.032) << mode;
+    if (mode == "full") EXPECT_GT(stats["objects"].get<int>(), 0);
+  }
+}
+
+TEST(RunEndToEnd, BadInputGivesClearErrorsAndNoOutputs) {
+  const std::string out = TempDir("out");
+  auto r = RunVoom("run --sequence /nonexistent/seq --out " + out);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("/nonexistent/seq"), std::string::npos) << r.output;
+
+  // A sequence folder without a camera file.
+  const std::string seq = TempDir("seq");
+  fs::copy_file(SyntheticSequence() + "/associations.txt", seq + "/associations.txt");
+  r = RunVoom("run --sequence " + seq + " --out " + out);
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("camera.yaml"), std::string::npos) << r.output;
+
+  // An unreadable image.
+  fs::copy_file(SyntheticSequence() + "/camera.yaml", seq + "/camera.yaml");
+  const std::string first_rgb = ReadFile(seq + "/associations.txt").substr(0, 80);
+  fs::create_directories(seq + "/rgb");
+  fs::create_directories(seq + "/depth");
+  {
+    std::ifstream in(seq + "/associations.txt");
+    std::string t1, rgb, t2, depth;
+    in >> t1 >> rgb >> t2 >> depth;
+    std::ofstream(seq + "/" + rgb) << "not a png";
+    fs::copy_file(SyntheticSequence() + "/" + depth, seq + "/" + depth);
+    r = RunVoom("run --sequence " + seq + " --out " + out + " --detections none");
+    EXPECT_NE(r.exit_code, 0);
+    EXPECT_NE(r.output.find(rgb), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("internal error"), std::string::npos) << r.output;
+  }
+
+  // Malformed detections.
+  std::ofstream(seq + "/bad.json") << "[{\"file_name\": 3}]";
+  r = RunVoom("run --sequence " + SyntheticSequence() + " --out " + out + " --detections " + seq + "/bad.json");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("bad.json"), std::string::npos) << r.output;
+
+  // A bad config override.
+  r = RunVoom("run --sequence " + SyntheticSequence() + " --out " + out + " --set Tracking.chi2Mono=-1");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("Tracking.chi2Mono"), std::string::npos) << r.output;
+
+  // Nothing was written by any failed run.
+  EXPECT_FALSE(fs::exists(out + "/trajectory.txt"));
+  EXPECT_FALSE(fs::exists(out + "/map.voom"));
+}
+
+}  // namespace
+}  // namespace voom
