@@ -35,7 +35,7 @@ voom_test(features voom_features voom_io)  # io: real TUM frames in the tests
 voom_test(map voom_map)
 voom_test(tracking voom_tracking)
 voom_test(mapping voom_mapping)
-voom_test(synth voom_synth)
+voom_test(synth voom_synth opencv_features2d)
 voom_test(export voom_export)
 voom_test(viewer voom_viewer)
 voom_test(cli voom_io voom_eval voom_map)
