@@ -160,10 +160,16 @@ TEST_F(ExportCli, ExportsTheChosenProductsAndPrintsTimings) {
   EXPECT_NE(r.output.find("sparse"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("total"), std::string::npos) << r.output;
   EXPECT_EQ(ReadPointCloudFile(root_ + "/out/sparse.pcd").points.size(), map_.points.size());
-  // OctoMap's own tools read the file too (octomap-tools is a dependency).
-  if (fs::exists("/usr/bin/compare_octrees")) {
-    const auto cmp = RunCommand("/usr/bin/compare_octrees " + root_ + "/out/octomap.bt " + root_ + "/out/octomap.bt");
-    EXPECT_EQ(cmp.exit_code, 0) << cmp.output;
+  // OctoMap's own tools read both files too (octomap-tools is a dependency; its
+  // compare_octrees only takes .ot files, convert_octree reads .bt and .ot).
+  if (fs::exists("/usr/bin/convert_octree")) {
+    for (const char* f : {"octomap.bt", "octomap_color.ot"}) {
+      const auto conv = RunCommand("/usr/bin/convert_octree " + root_ + "/out/" + f + " " + root_ + "/converted_" + f +
+                                   (std::string(f) == "octomap.bt" ? ".ot" : ".bt"));
+      EXPECT_EQ(conv.exit_code, 0) << conv.output;
+      EXPECT_NE(conv.output.find("Finished writing"), std::string::npos) << f << ": " << conv.output;
+      EXPECT_EQ(conv.output.find("ERROR"), std::string::npos) << f << ": " << conv.output;
+    }
   }
 }
 
