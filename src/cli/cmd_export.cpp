@@ -54,6 +54,10 @@ int RunExport(const ExportArgs& args) {
 void AddExportCommand(CLI::App& app, CommandAction& action) {
   auto args = std::make_shared<ExportArgs>();
   ExportOptions& o = args->options;
+  // One OpenMP thread by default: measured on the 150-frame fr1_rpy map, the TSDF took
+  // 10 s with 1 thread and 68 s with one per core (2) on a machine with other jobs
+  // running, where OpenMP's spinning threads stall each other. --threads 0 = per core.
+  o.threads = 1;
   CLI::App* sub = app.add_subcommand(
       "export",
       "Export a map: sparse.pcd/.ply (map points), dense.pcd/.ply (fused keyframe depth), "
