@@ -236,7 +236,11 @@ int Tracker::SearchLastFrameByProjection(Frame& frame, float radius) {
     candidates.push_back(c);
     sources.push_back(p);
   }
-  const auto options = ProjectionSearchOptions::FrameToFrame(config_.tracking);
+  return AssignProjectionMatches(frame, candidates, sources, ProjectionSearchOptions::FrameToFrame(config_.tracking));
+}
+
+int Tracker::AssignProjectionMatches(Frame& frame, const std::vector<ProjectionCandidate>& candidates,
+                                     const std::vector<MapPoint*>& sources, const ProjectionSearchOptions& options) {
   std::vector<bool> taken(frame.features.size(), false);
   for (size_t i = 0; i < frame.points.size(); ++i) taken[i] = frame.points[i] != nullptr;
   const auto matches = SearchByProjection(frame.features, candidates, options, &taken);
@@ -244,6 +248,7 @@ int Tracker::SearchLastFrameByProjection(Frame& frame, float radius) {
   for (size_t k = 0; k < matches.size(); ++k) {
     if (matches[k] < 0) continue;
     frame.points[size_t(matches[k])] = sources[k];
+    frame.outliers[size_t(matches[k])] = false;
     ++n;
   }
   return n;
@@ -449,18 +454,7 @@ int Tracker::SearchLocalPoints(Frame& frame) {
     sources.push_back(p);
   }
   if (candidates.empty()) return 0;
-  const auto options = ProjectionSearchOptions::LocalMap(config_.tracking);
-  std::vector<bool> taken(frame.features.size(), false);
-  for (size_t i = 0; i < frame.points.size(); ++i) taken[i] = frame.points[i] != nullptr;
-  const auto matches = SearchByProjection(frame.features, candidates, options, &taken);
-  int n = 0;
-  for (size_t k = 0; k < matches.size(); ++k) {
-    if (matches[k] < 0) continue;
-    frame.points[size_t(matches[k])] = sources[k];
-    frame.outliers[size_t(matches[k])] = false;
-    ++n;
-  }
-  return n;
+  return AssignProjectionMatches(frame, candidates, sources, ProjectionSearchOptions::LocalMap(config_.tracking));
 }
 
 bool Tracker::TrackLocalMap(Frame& frame) {
@@ -598,11 +592,7 @@ bool Tracker::Relocalise(Frame& frame) {
     ProjectionSearchOptions search;
     search.max_distance = config_.tracking.match_threshold_high;
     search.ratio = 0.9f;
-    std::vector<bool> taken(frame.features.size(), false);
-    for (size_t i = 0; i < frame.points.size(); ++i) taken[i] = frame.points[i] != nullptr;
-    const auto extra = SearchByProjection(frame.features, candidates, search, &taken);
-    for (size_t k = 0; k < extra.size(); ++k)
-      if (extra[k] >= 0) frame.points[size_t(extra[k])] = sources[k];
+    AssignProjectionMatches(frame, candidates, sources, search);
     OptimizeFramePose(frame);
     good = DiscardOutliers(frame);
     if (good >= 50) {

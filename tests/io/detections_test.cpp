@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "io/io_test_util.h"
 #include "support/test_support.h"
 #include "voom/core/error.h"
 #include "voom/io/detections.h"
@@ -17,30 +18,12 @@ namespace voom {
 namespace {
 
 namespace fs = std::filesystem;
+using test::Contains;
+using test::InputErrorOf;
+using test::WriteText;
 
 constexpr const char* kDiamond = "voom_format/detections_yolov8x_seg_diamond_ground_robot_with_ellipse.json";
 constexpr const char* kTumDetections = "tum_fr1_rpy_0_150/detections.json";
-
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-}
-
-bool Contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
-
-template <class F>
-std::string InputErrorOf(F&& fn) {
-  try {
-    fn();
-  } catch (const InputError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "expected InputError, got: " << e.what();
-    return {};
-  }
-  ADD_FAILURE() << "expected InputError, nothing was thrown";
-  return {};
-}
 
 TEST(DetectionFile, ReadsTheRealDiamondFile) {
   VOOM_REQUIRE_DATA(kDiamond);

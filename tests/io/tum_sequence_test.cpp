@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "io/io_test_util.h"
 #include "support/test_support.h"
 #include "voom/core/error.h"
 #include "voom/io/text_lines.h"
@@ -20,29 +21,11 @@ namespace voom {
 namespace {
 
 namespace fs = std::filesystem;
+using test::Contains;
+using test::InputErrorOf;
+using test::WriteText;
 
 constexpr const char* kSeq = "tum_fr1_rpy_0_150";
-
-void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-}
-
-bool Contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
-
-template <class F>
-std::string InputErrorOf(F&& fn) {
-  try {
-    fn();
-  } catch (const InputError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "expected InputError, got: " << e.what();
-    return {};
-  }
-  ADD_FAILURE() << "expected InputError, nothing was thrown";
-  return {};
-}
 
 // The definition in TUM's associate.py, written out literally (all pairs, sort the
 // (diff, a, b) tuples, take greedily, sort the result), as the reference.

@@ -10,6 +10,7 @@
 #include "voom/core/config.h"
 #include "voom/core/timing.h"
 #include "voom/features/frame_features.h"
+#include "voom/features/orb_matcher.h"
 #include "voom/map/map.h"
 #include "voom/tracking/frame.h"
 #include "voom/tracking/keyframe_sink.h"
@@ -79,6 +80,9 @@ class Tracker {
   // Drops outlier matches. Returns the number of remaining matches to points seen by keyframes.
   int DiscardOutliers(Frame& frame);
   int SearchLastFrameByProjection(Frame& frame, float radius);
+  // Matches projected candidates into the frame's unmatched keypoints; returns how many.
+  int AssignProjectionMatches(Frame& frame, const std::vector<ProjectionCandidate>& candidates,
+                              const std::vector<MapPoint*>& sources, const ProjectionSearchOptions& options);
   bool NeedNewKeyFrame(const Frame& frame) const;
   void CreateNewKeyFrame(Frame& frame);
   // Creates map points in `keyframe` from its closest depth keypoints (RGB-D).
