@@ -1,5 +1,7 @@
 // End-to-end tests of `voom run` through the binary: accuracy on synthetic and real
 // sequences, the output contract, determinism and bad input.
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -37,11 +39,12 @@ std::string ReadFile(const std::string& path) {
 // One short synthetic sequence shared by the tests of this file.
 const std::string& SyntheticSequence() {
   static const std::string dir = [] {
-    const std::string d = (fs::path(test::BinaryDir()) / "test_tmp" / "run_e2e_synth").string();
-    if (!fs::exists(fs::path(d) / "associations.txt")) {
-      const auto r = RunVoom("synth --out " + d + " --preset easy --frames 90 --seed 4");
-      EXPECT_EQ(r.exit_code, 0) << r.output;
-    }
+    // Per process: ctest runs the tests of this file in parallel processes.
+    const std::string d = (fs::path(test::BinaryDir()) / "test_tmp" /
+                           ("run_e2e_synth_" + std::to_string(::getpid()))).string();
+    fs::remove_all(d);
+    const auto r = RunVoom("synth --out " + d + " --preset easy --frames 90 --seed 4");
+    EXPECT_EQ(r.exit_code, 0) << r.output;
     return d;
   }();
   return dir;

@@ -1,6 +1,7 @@
 #include "support/test_support.h"
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -35,7 +36,9 @@ std::string VoomBinary() {
 
 std::string TempDir(const std::string& name) {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  std::string tag = name;
+  // ctest runs tests as parallel processes: outside a test (suite set-up) the folder is
+  // made unique per process.
+  std::string tag = name + "_" + std::to_string(::getpid());
   if (info) tag = std::string(info->test_suite_name()) + "_" + info->name() + "_" + name;
   const fs::path dir = fs::path(BinaryDir()) / "test_tmp" / tag;
   fs::remove_all(dir);
