@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "support/test_support.h"
 #include "voom/io/trajectory.h"
@@ -110,9 +112,17 @@ TEST(RunEndToEnd, SequentialRunsAreDeterministic) {
 TEST(RunEndToEnd, ThreadedRunTracksEveryFrame) {
   const std::string seq = SyntheticSequence();
   const std::string out = TempDir("out");
-  const auto r = RunVoom("run --sequence " + seq + " --out " + out + " --objects off");
+  const auto r = RunVoom("run --sequence " + seq + " --out " + out + " --objects off --snapshot");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(ReadTumTrajectory(out + "/trajectory.txt").size(), 90u);
+  // --snapshot renders the map at the renderer's default size, not a blank image.
+  const cv::Mat snapshot = cv::imread(out + "/snapshot.png");
+  ASSERT_FALSE(snapshot.empty());
+  EXPECT_EQ(snapshot.cols, 1280);
+  EXPECT_EQ(snapshot.rows, 960);
+  cv::Mat gray;
+  cv::cvtColor(snapshot, gray, cv::COLOR_BGR2GRAY);
+  EXPECT_GT(cv::countNonZero(gray < 200), 500) << "snapshot shows almost nothing";
   const auto ate = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
   EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.005);
 }
