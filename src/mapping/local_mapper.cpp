@@ -215,8 +215,8 @@ void LocalMapper::CreateNewPoints(KeyFrame* keyframe) {
         if (pc.z() <= 0) return false;
         const cv::KeyPoint& kp = f.keypoints_undistorted[size_t(index)];
         const double sigma2 = f.scales.level_sigma2[size_t(kp.octave)];
-        const double u = pinhole_.fx * pc.x() / pc.z() + pinhole_.cx;
-        const double v = pinhole_.fy * pc.y() / pc.z() + pinhole_.cy;
+        const Eigen::Vector2d uv = pinhole_.ProjectUndistorted(pc);
+        const double u = uv.x(), v = uv.y();
         double e2 = (u - kp.pt.x) * (u - kp.pt.x) + (v - kp.pt.y) * (v - kp.pt.y);
         if (f.HasDepth(size_t(index))) {
           const double ur = u - config_.bf / pc.z();
@@ -263,8 +263,8 @@ int LocalMapper::Fuse(KeyFrame* keyframe, const std::vector<MapPoint*>& points, 
     if (!p || p->bad || p->IndexIn(keyframe) >= 0) continue;
     const Eigen::Vector3d pc = cam_from_world * p->position;
     if (pc.z() <= 0) continue;
-    const float u = float(pinhole_.fx * pc.x() / pc.z() + pinhole_.cx);
-    const float v = float(pinhole_.fy * pc.y() / pc.z() + pinhole_.cy);
+    const Eigen::Vector2d uv = pinhole_.ProjectUndistorted(pc);
+    const float u = float(uv.x()), v = float(uv.y());
     if (!f.bounds.Contains(u, v)) continue;
     const float ur = float(u - config_.bf / pc.z());
     const Eigen::Vector3d ray = p->position - center;

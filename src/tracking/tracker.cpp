@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <set>
 
 #include <opencv2/calib3d.hpp>
 #include <spdlog/spdlog.h>
@@ -215,8 +216,9 @@ int Tracker::SearchLastFrameByProjection(Frame& frame, float radius) {
     const Eigen::Vector3d pc = cam_from_world * p->position;
     if (pc.z() <= 0) continue;
     ProjectionCandidate c;
-    c.u = float(pinhole_.fx * pc.x() / pc.z() + pinhole_.cx);
-    c.v = float(pinhole_.fy * pc.y() / pc.z() + pinhole_.cy);
+    const Eigen::Vector2d uv = pinhole_.ProjectUndistorted(pc);
+    c.u = float(uv.x());
+    c.v = float(uv.y());
     if (!frame.features.bounds.Contains(c.u, c.v)) continue;
     const int last_level = last.features.keypoints_undistorted[i].octave;
     c.has_right = true;
@@ -327,8 +329,8 @@ void Tracker::AddObjectGuidedMatches(Frame& frame) {
       const cv::KeyPoint& kp = frame.features.keypoints_undistorted[size_t(free_keypoints[k])];
       const float distance = float((p->position - frame.cam_from_world.Inverse().translation()).norm());
       if (std::abs(kp.octave - p->PredictScale(distance, frame.features.scales)) > 1) continue;
-      const double du = pinhole_.fx * pc.x() / pc.z() + pinhole_.cx - kp.pt.x;
-      const double dv = pinhole_.fy * pc.y() / pc.z() + pinhole_.cy - kp.pt.y;
+      const Eigen::Vector2d uv = pinhole_.ProjectUndistorted(pc);
+      const double du = uv.x() - kp.pt.x, dv = uv.y() - kp.pt.y;
       const double gate = 2.0 * kFrameToFrameRadius * frame.features.scales.scale_factors[size_t(kp.octave)];
       if (du * du + dv * dv > gate * gate) continue;
       if (frame.features.HasDepth(size_t(free_keypoints[k])) &&
@@ -344,8 +346,8 @@ bool Tracker::IsInFrustum(MapPoint* point, const Frame& frame, float min_view_co
   point->track_in_view = false;
   const Eigen::Vector3d pc = frame.cam_from_world * point->position;
   if (pc.z() <= 0) return false;
-  const float u = float(pinhole_.fx * pc.x() / pc.z() + pinhole_.cx);
-  const float v = float(pinhole_.fy * pc.y() / pc.z() + pinhole_.cy);
+  const Eigen::Vector2d uv = pinhole_.ProjectUndistorted(pc);
+  const float u = float(uv.x()), v = float(uv.y());
   if (!frame.features.bounds.Contains(u, v)) return false;
   const Eigen::Vector3d center = frame.cam_from_world.Inverse().translation();
   const Eigen::Vector3d ray = point->position - center;
@@ -572,15 +574,15 @@ bool Tracker::Relocalise(Frame& frame) {
     // Widen with the candidate's points by projection.
     std::vector<ProjectionCandidate> candidates;
     std::vector<MapPoint*> sources;
+    std::set<MapPoint*> matched(frame.points.begin(), frame.points.end());
     for (MapPoint* p : keyframe->MapPoints()) {
-      bool already = false;
-      for (MapPoint* q : frame.points) already = already || q == p;
-      if (already) continue;
+      if (matched.count(p)) continue;
       const Eigen::Vector3d pc = frame.cam_from_world * p->position;
       if (pc.z() <= 0) continue;
       ProjectionCandidate c;
-      c.u = float(pinhole_.fx * pc.x() / pc.z() + pinhole_.cx);
-      c.v = float(pinhole_.fy * pc.y() / pc.z() + pinhole_.cy);
+      const Eigen::Vector2d uv = pinhole_.ProjectUndistorted(pc);
+      c.u = float(uv.x());
+      c.v = float(uv.y());
       if (!frame.features.bounds.Contains(c.u, c.v)) continue;
       c.level = p->PredictScale(float((p->position - frame.cam_from_world.Inverse().translation()).norm()),
                                 frame.features.scales);
