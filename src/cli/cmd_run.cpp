@@ -6,10 +6,10 @@
 #include <memory>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
 #include "cli/commands.h"
+#include "cli/frame_prefetcher.h"
 #include "voom/core/atomic_file.h"
 #include "voom/core/error.h"
 #include "voom/core/progress.h"
@@ -34,6 +34,7 @@ struct RunArgs {
   std::string observation;  // m1 | m2 (default from config: m2)
   int max_frames = 0;       // 0 = all
   bool sequential = false;
+  bool free_mapping = false;
   bool snapshot = false;
   std::vector<std::string> overrides;  // Key=Value
 };
@@ -95,24 +96,15 @@ int Run(const RunArgs& args) {
   const size_t total = args.max_frames > 0 ? std::min<size_t>(args.max_frames, sequence.size()) : sequence.size();
   spdlog::info("sequence: {} ({} frames), config: {}", args.sequence, total, config_path);
 
-  SlamSystem system(config, args.sequential, objects_enabled);
+  // --sequential: one thread. Default: frames are read and their features extracted on a
+  // prefetch thread while tracking and local mapping run in lockstep (same results).
+  const MappingMode mode =
+      args.sequential ? MappingMode::kSequential : (args.free_mapping ? MappingMode::kFree : MappingMode::kLockstep);
+  SlamSystem system(config, mode, objects_enabled);
+  FramePrefetcher frames(sequence, config, detections.get(), total, !args.sequential);
   Progress progress("voom run", total);
   for (size_t i = 0; i < total; ++i) {
-    RgbdInput input;
-    input.timestamp = sequence.entry(i).rgb_time;
-    input.color = sequence.LoadColor(i);
-    if (config.rgb == 0) cv::cvtColor(input.color, input.color, cv::COLOR_RGB2BGR);
-    input.depth = sequence.LoadDepth(i, config.depth_map_factor);
-    if (input.depth.size() != input.color.size())
-      throw InputError(sequence.DepthPath(i) + ": depth image size differs from the colour image");
-    if (input.color.cols != config.camera.width || input.color.rows != config.camera.height)
-      throw InputError(sequence.RgbPath(i) + ": image size " + std::to_string(input.color.cols) + "x" +
-                       std::to_string(input.color.rows) + " differs from the camera file's " +
-                       std::to_string(config.camera.width) + "x" + std::to_string(config.camera.height));
-    input.rgb_path = sequence.entry(i).rgb_path;
-    input.depth_path = sequence.entry(i).depth_path;
-    if (detections) input.detections = detections->Find(input.rgb_path);
-    system.Track(input);
+    system.Track(frames.Next());
     progress.Update(i + 1);
   }
   progress.Finish();
@@ -162,7 +154,12 @@ void AddRunCommand(CLI::App& app, CommandAction& action) {
   sub->add_option("--observation", args->observation, "Observed ellipse model: m1 (box) | m2 (contour) (default m2)")
       ->check(CLI::IsMember({"m1", "m2"}));
   sub->add_option("--max-frames", args->max_frames, "Process at most N frames (0 = all)")->check(CLI::NonNegativeNumber);
-  sub->add_flag("--sequential", args->sequential, "Run local mapping inline (deterministic)");
+  sub->add_flag("--sequential", args->sequential,
+                "One thread: read, extract, track and map each frame in turn (same results as the default)");
+  sub->add_flag("--free-mapping", args->free_mapping,
+                "Local mapping runs freely beside tracking, never waited for, as with a live camera "
+                "(ORB-SLAM2 behaviour; results depend on timing)")
+      ->excludes("--sequential");
   sub->add_flag("--snapshot", args->snapshot, "Also render OUT/snapshot.png");
   sub->add_option("--set", args->overrides, "Override a config key: --set Key=Value (repeatable)");
   sub->callback([args, &action] { action = [args] { return Run(*args); }; });

@@ -5,6 +5,7 @@
 #include <exception>
 #include <new>
 
+#include <spdlog/cfg/env.h>
 #include <spdlog/spdlog.h>
 
 #include "cli/commands.h"
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
   voom::cli::AddEvalCommand(app, action);
   voom::cli::AddSynthCommand(app, action);
   spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+  spdlog::cfg::load_env_levels();  // SPDLOG_LEVEL=debug shows per-frame tracking details
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

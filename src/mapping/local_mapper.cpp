@@ -7,6 +7,8 @@
 
 #include <Eigen/SVD>
 
+#include <spdlog/spdlog.h>
+
 #include "voom/features/orb_matcher.h"
 #include "voom/mapping/local_ba.h"
 
@@ -46,6 +48,11 @@ bool LocalMapper::Idle() const {
   return queue_.empty() && !busy_;
 }
 
+void LocalMapper::WaitUntilIdle() {
+  std::unique_lock<std::mutex> lock(queue_mutex_);
+  idle_cv_.wait(lock, [this] { return queue_.empty() && !busy_; });
+}
+
 size_t LocalMapper::QueueSize() const {
   std::lock_guard<std::mutex> lock(queue_mutex_);
   return queue_.size();
@@ -80,8 +87,11 @@ void LocalMapper::Loop() {
       abort_ba_ = false;
     }
     ProcessKeyFrame(keyframe);
-    std::lock_guard<std::mutex> lock(queue_mutex_);
-    busy_ = false;
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      busy_ = false;
+    }
+    idle_cv_.notify_all();
   }
 }
 
@@ -424,8 +434,16 @@ void LocalMapper::LocalBundleAdjustment(KeyFrame* keyframe) {
     if (p->EraseObservation(kf)) map_.ErasePoint(p);
   }
   for (size_t k = 0; k < local.size(); ++k) {
-    if (!local[k]->bad && !ba_keyframes[k].fixed) local[k]->cam_from_world = ba_keyframes[k].cam_from_world;
+    if (!local[k]->bad && !ba_keyframes[k].fixed) {
+      const Eigen::Vector3d c = ba_keyframes[k].cam_from_world.Inverse().translation();
+      spdlog::debug("BA of keyframe {}: keyframe {} (frame {}) moved {:.1f} mm to {:.4f} {:.4f} {:.4f}", keyframe->id,
+                    local[k]->id, local[k]->frame_id, 1e3 * (c - local[k]->CameraCenter()).norm(), c.x(), c.y(), c.z());
+      local[k]->cam_from_world = ba_keyframes[k].cam_from_world;
+    }
   }
+  spdlog::debug("BA of keyframe {}: {} local, {} fixed keyframes, {} points, {} observations, {} outliers",
+                keyframe->id, local.size(), fixed.size(), points.size(), ba_observations.size(),
+                result.outlier_observations.size());
   for (size_t pi = 0; pi < points.size(); ++pi) {
     if (points[pi]->bad) continue;
     points[pi]->position = ba_points[pi].point_world;

@@ -10,8 +10,9 @@
 namespace voom {
 
 struct SlamSystem::Impl {
-  Impl(const SystemConfig& config, bool sequential, bool with_objects)
-      : config(config), tracker(config, map, timer), mapper(config, map, timer, sequential) {
+  Impl(const SystemConfig& config, MappingMode mode, bool with_objects)
+      : config(config), mode(mode), tracker(config, map, timer),
+        mapper(config, map, timer, mode == MappingMode::kSequential) {
     tracker.SetKeyFrameSink(&mapper);
     if (with_objects) {
       objects = std::make_unique<ObjectLandmarks>(config, map);
@@ -25,6 +26,7 @@ struct SlamSystem::Impl {
     }
   }
   SystemConfig config;
+  MappingMode mode;
   StageTimer timer;
   Map map;
   Tracker tracker;
@@ -34,15 +36,20 @@ struct SlamSystem::Impl {
   bool finished = false;
 };
 
-SlamSystem::SlamSystem(const SystemConfig& config, bool sequential, bool objects_enabled)
-    : impl_(std::make_unique<Impl>(config, sequential, objects_enabled)) {}
+SlamSystem::SlamSystem(const SystemConfig& config, MappingMode mode, bool objects_enabled)
+    : impl_(std::make_unique<Impl>(config, mode, objects_enabled)) {}
 
 SlamSystem::~SlamSystem() { Finish(); }
 
-TrackState SlamSystem::Track(const RgbdInput& input) {
+TrackState SlamSystem::Track(RgbdInput input) {
+  if (impl_->mode == MappingMode::kLockstep) {
+    const auto start = std::chrono::steady_clock::now();
+    impl_->mapper.WaitUntilIdle();
+    impl_->timer.Add("mapping_wait", MillisecondsSince(start));
+  }
   if (impl_->objects) impl_->objects->SetFrameDetections(input.detections);
   const TrackingState state = impl_->tracker.Track(input.timestamp, input.color, input.depth, input.rgb_path,
-                                                   input.depth_path);
+                                                   input.depth_path, std::move(input.features), input.extraction_ms);
   RunStats& s = impl_->stats;
   ++s.frames;
   switch (state) {

@@ -35,16 +35,21 @@ std::array<uint8_t, 3> Tracker::ColorAt(const Frame& frame, size_t i) const {
 }
 
 TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::Mat& depth,
-                             const std::string& rgb_path, const std::string& depth_path) {
-  auto start = std::chrono::steady_clock::now();
+                             const std::string& rgb_path, const std::string& depth_path,
+                             std::optional<FrameFeatures> features, double extraction_ms) {
   Frame frame;
   frame.id = next_frame_id_++;
   frame.timestamp = timestamp;
   frame.color = color;
   frame.depth = depth;
-  frame.features = extractor_.Extract(ToGray(color, false), depth);
+  if (features) {
+    frame.features = std::move(*features);
+  } else {
+    const auto start = std::chrono::steady_clock::now();
+    frame.features = extractor_.Extract(ToGray(color, false), depth);
+    extraction_ms = MillisecondsSince(start);
+  }
   frame.ResetMatches();
-  const double extraction_ms = MillisecondsSince(start);
   timer_.Add("extraction", extraction_ms);
 
   auto track_start = std::chrono::steady_clock::now();
@@ -77,7 +82,14 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
       }
     }
     frame.reference_keyframe = reference_keyframe_;
+    const int initial_matches = ok ? frame.NumMatches() : 0;
     if (ok) ok = TrackLocalMap(frame);
+    if (spdlog::should_log(spdlog::level::debug)) {
+      const Eigen::Vector3d c = frame.cam_from_world.Inverse().translation();
+      spdlog::debug("frame {}: initial {} matches, local map {} inliers ({} local keyframes, {} local points) at {:.4f} {:.4f} {:.4f}",
+                    frame.id, initial_matches, matches_inliers_, local_keyframes_.size(), local_points_.size(), c.x(),
+                    c.y(), c.z());
+    }
     state_ = ok ? TrackingState::kOk : TrackingState::kLost;
     if (ok) {
       if (last_frame_.has_pose) {
@@ -92,6 +104,9 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
       }
       if (NeedNewKeyFrame(frame)) {
         CreateNewKeyFrame(frame);
+        const Eigen::Vector3d c = created_keyframe_->CameraCenter();
+        spdlog::debug("frame {}: new keyframe {} at {:.4f} {:.4f} {:.4f}", frame.id, created_keyframe_->id, c.x(), c.y(),
+                      c.z());
         created_keyframe_->rgb_path = rgb_path;
         created_keyframe_->depth_path = depth_path;
       }
@@ -106,8 +121,9 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
   }
   if (created_keyframe_ && object_guide_) object_guide_->OnKeyFrame(created_keyframe_, frame);
   lock.unlock();
-  timer_.Add("tracking", MillisecondsSince(track_start));
-  timer_.Add("frame", MillisecondsSince(start));
+  const double tracking_ms = MillisecondsSince(track_start);
+  timer_.Add("tracking", tracking_ms);
+  timer_.Add("frame", extraction_ms + tracking_ms);
   if (created_keyframe_ && sink_) sink_->InsertKeyFrame(created_keyframe_);
   // The last frame keeps no images: only its features, pose and matches are reused.
   frame.color.release();

@@ -99,20 +99,25 @@ TEST(RunEndToEnd, SyntheticEasyIsAccurateAndOutputsAreConsistent) {
   EXPECT_LT(objects["objects"]["mean_center_error"].get<double>(), 0.08);
 }
 
-TEST(RunEndToEnd, SequentialRunsAreDeterministic) {
+TEST(RunEndToEnd, DefaultThreadedRunsEqualTheSequentialRun) {
+  // The default run (prefetch thread + local mapping thread in lockstep) must give the
+  // one-thread results byte for byte, every time.
   const std::string seq = SyntheticSequence();
-  const std::string a = TempDir("a"), b = TempDir("b");
-  ASSERT_EQ(RunVoom("run --sequence " + seq + " --out " + a + " --sequential --max-frames 40").exit_code, 0);
-  ASSERT_EQ(RunVoom("run --sequence " + seq + " --out " + b + " --sequential --max-frames 40").exit_code, 0);
-  EXPECT_EQ(ReadFile(a + "/trajectory.txt"), ReadFile(b + "/trajectory.txt"));
-  EXPECT_EQ(ReadFile(a + "/objects.json"), ReadFile(b + "/objects.json"));
-  EXPECT_EQ(ReadTumTrajectory(a + "/trajectory.txt").size(), 40u);
+  const std::string a = TempDir("a"), b = TempDir("b"), c = TempDir("c");
+  ASSERT_EQ(RunVoom("run --sequence " + seq + " --out " + a + " --sequential --max-frames 60").exit_code, 0);
+  ASSERT_EQ(RunVoom("run --sequence " + seq + " --out " + b + " --max-frames 60").exit_code, 0);
+  ASSERT_EQ(RunVoom("run --sequence " + seq + " --out " + c + " --max-frames 60").exit_code, 0);
+  for (const std::string file : {"/trajectory.txt", "/keyframes.txt", "/objects.json", "/map.voom"}) {
+    EXPECT_EQ(ReadFile(a + file), ReadFile(b + file)) << file;
+    EXPECT_EQ(ReadFile(b + file), ReadFile(c + file)) << file;
+  }
+  EXPECT_EQ(ReadTumTrajectory(a + "/trajectory.txt").size(), 60u);
 }
 
-TEST(RunEndToEnd, ThreadedRunTracksEveryFrame) {
+TEST(RunEndToEnd, FreeMappingRunTracksEveryFrame) {
   const std::string seq = SyntheticSequence();
   const std::string out = TempDir("out");
-  const auto r = RunVoom("run --sequence " + seq + " --out " + out + " --objects off --snapshot");
+  const auto r = RunVoom("run --sequence " + seq + " --out " + out + " --objects off --free-mapping --snapshot");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(ReadTumTrajectory(out + "/trajectory.txt").size(), 90u);
   // --snapshot renders the map at the renderer's default size, not a blank image.
@@ -133,7 +138,8 @@ TEST(RunEndToEnd, RealChunkTracksEveryFrame) {
   for (const std::string mode : {"none", "full"}) {
     const std::string out = TempDir(mode);
     const std::string objects = mode == "none" ? " --detections none" : " --objects full";
-    const auto r = RunVoom("run --sequence " + seq + " --out " + out + " --sequential" + objects);
+    // The default (threaded, lockstep) mode, as users run it.
+    const auto r = RunVoom("run --sequence " + seq + " --out " + out + objects);
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const auto stats = ReadJson(out + "/stats.json");
     EXPECT_EQ(stats["lost_frames"], 0) << mode;
@@ -141,7 +147,9 @@ TEST(RunEndToEnd, RealChunkTracksEveryFrame) {
     // Measured 0.025 m (points only) and 0.027 m (objects full); ORB-SLAM2 gets 0.031 m.
     const auto ate = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
     EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.032) << mode;
-    if (mode == "full") EXPECT_GT(stats["objects"].get<int>(), 0);
+    if (mode == "full") {
+      EXPECT_GT(stats["objects"].get<int>(), 0);
+    }
   }
 }
 
@@ -185,6 +193,24 @@ TEST(RunEndToEnd, BadInputGivesClearErrorsAndNoOutputs) {
   r = RunVoom("run --sequence " + SyntheticSequence() + " --out " + out + " --set Tracking.chi2Mono=-1");
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("Tracking.chi2Mono"), std::string::npos) << r.output;
+
+  // An unreadable depth image in the middle of the sequence (read by the prefetch thread
+  // in the default mode, inline with --sequential): the error names it, in both modes.
+  {
+    const std::string mid = TempDir("mid");
+    fs::copy(SyntheticSequence(), mid, fs::copy_options::recursive);
+    std::ifstream in(mid + "/associations.txt");
+    std::string t1, rgb, t2, depth;
+    for (int i = 0; i < 12; ++i) in >> t1 >> rgb >> t2 >> depth;
+    fs::remove(mid + "/" + depth);
+    std::ofstream(mid + "/" + depth) << "truncated";
+    for (const std::string mode : {"", " --sequential"}) {
+      r = RunVoom("run --sequence " + mid + " --out " + out + " --max-frames 20 --detections none" + mode);
+      EXPECT_NE(r.exit_code, 0) << mode;
+      EXPECT_NE(r.output.find(depth), std::string::npos) << mode << r.output;
+      EXPECT_EQ(r.output.find("internal error"), std::string::npos) << r.output;
+    }
+  }
 
   // Nothing was written by any failed run.
   EXPECT_FALSE(fs::exists(out + "/trajectory.txt"));

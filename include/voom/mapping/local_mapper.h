@@ -30,6 +30,7 @@ class LocalMapper : public KeyFrameSink {
   bool Idle() const override;
   size_t QueueSize() const override;
   void InterruptBundleAdjustment() override { abort_ba_ = true; }
+  void WaitUntilIdle() override;
 
   // Processes everything queued and stops the thread.
   void Finish();
@@ -65,6 +66,7 @@ class LocalMapper : public KeyFrameSink {
 
   mutable std::mutex queue_mutex_;
   std::condition_variable queue_cv_;
+  std::condition_variable idle_cv_;
   std::deque<KeyFrame*> queue_;
   bool busy_ = false;
   bool finish_requested_ = false;

@@ -1,8 +1,9 @@
 #pragma once
 // The whole VOOM pipeline behind one object: tracking in the caller's thread, local
-// mapping in its own thread (or inline with `sequential`), objects when detections
-// are given. `voom run` feeds it frames and writes what it returns.
+// mapping in its own thread or inline (see MappingMode), objects when detections are
+// given. `voom run` feeds it frames and writes what it returns.
 #include <map>
+#include <optional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -11,6 +12,7 @@
 
 #include "voom/core/config.h"
 #include "voom/core/timing.h"
+#include "voom/features/frame_features.h"
 #include "voom/io/detections.h"
 #include "voom/io/object_file.h"
 #include "voom/io/trajectory.h"
@@ -25,6 +27,23 @@ struct RgbdInput {
   const FrameDetections* detections = nullptr;  // nullptr = none for this frame
   std::string rgb_path;          // relative to the sequence folder (stored in keyframes)
   std::string depth_path;
+  // Features extracted ahead (FramePrefetcher) and the time that took; empty: the tracker
+  // extracts them.
+  std::optional<FrameFeatures> features;
+  double extraction_ms = 0;
+};
+
+// How local mapping runs beside tracking.
+enum class MappingMode {
+  kSequential,  // inline, in the caller's thread, right after each new keyframe
+  // In its own thread; tracking the next frame waits until the last keyframe is mapped.
+  // Results equal kSequential exactly (deterministic); the caller overlaps image decoding
+  // and feature extraction with mapping.
+  kLockstep,
+  // In its own thread and never waited for, as with a live camera (ORB-SLAM2): tracking
+  // inserts keyframes only when mapping can take them and interrupts bundle adjustment.
+  // Lowest latency, but which keyframes are made depends on timing: not deterministic.
+  kFree,
 };
 
 enum class TrackState { kNotInitialised, kOk, kRelocalised, kLost };
@@ -37,12 +56,12 @@ struct RunStats {
 
 class SlamSystem {
  public:
-  SlamSystem(const SystemConfig& config, bool sequential, bool objects_enabled);
+  SlamSystem(const SystemConfig& config, MappingMode mode, bool objects_enabled);
   ~SlamSystem();
   SlamSystem(const SlamSystem&) = delete;
   SlamSystem& operator=(const SlamSystem&) = delete;
 
-  TrackState Track(const RgbdInput& input);
+  TrackState Track(RgbdInput input);
   // Drains the local-mapping queue and stops its thread.
   void Finish();
 

@@ -16,6 +16,8 @@ class KeyFrameSink {
   virtual size_t QueueSize() const = 0;
   // Asks a running local BA to stop early because a new keyframe is coming.
   virtual void InterruptBundleAdjustment() = 0;
+  // Blocks until local mapping has processed every queued keyframe.
+  virtual void WaitUntilIdle() = 0;
 };
 
 }  // namespace voom

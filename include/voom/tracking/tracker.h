@@ -5,6 +5,7 @@
 // ObjectGuide: extra matches before the first pose optimisation (coarse-to-fine).
 #include <functional>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "voom/core/config.h"
@@ -52,8 +53,12 @@ class Tracker {
   void SetObjectGuide(ObjectGuide* guide) { object_guide_ = guide; }
 
   // Tracks one frame. `color` BGR 8-bit, `depth` CV_32F metres. Returns the state.
+  // `features`, when given, are the frame's features already extracted (with an extractor
+  // of the same config, e.g. on a prefetch thread, in `extraction_ms`); otherwise the
+  // tracker extracts them.
   TrackingState Track(double timestamp, const cv::Mat& color, const cv::Mat& depth, const std::string& rgb_path,
-                      const std::string& depth_path);
+                      const std::string& depth_path, std::optional<FrameFeatures> features = std::nullopt,
+                      double extraction_ms = 0.0);
   // True when the last Track() call recovered from a lost state.
   bool JustRelocalised() const { return just_relocalised_; }
   const Frame& LastFrame() const { return last_frame_; }
