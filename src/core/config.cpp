@@ -201,6 +201,7 @@ void SystemConfig::Check() const {
   if (!(tracking.ratio_frame > 0 && tracking.ratio_frame <= 1)) bad("Tracking.ratioFrame", "must be in (0, 1]");
   if (!(tracking.ratio_local_map > 0 && tracking.ratio_local_map <= 1)) bad("Tracking.ratioLocalMap", "must be in (0, 1]");
   positive("Tracking.chi2Mono", tracking.chi2_mono);
+  positive("Tracking.disparitySigma", tracking.disparity_sigma);
   positive("Tracking.chi2Stereo", tracking.chi2_stereo);
   if (tracking.min_tracked_points < 3) bad("Tracking.minTracked", "must be at least 3");
   if (tracking.max_frames_between_keyframes < 0) bad("Tracking.maxFrames", "must be >= 0");

@@ -23,7 +23,7 @@ constexpr float kFuseRadius = 3.0f;
 
 LocalMapper::LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer, bool sequential)
     : config_(config), pinhole_(config.camera.Undistorted()),
-      intrinsics_(ProjectionIntrinsics::From(config.camera, config.bf)), map_(map), timer_(timer),
+      intrinsics_(ProjectionIntrinsics::From(config.camera, config.bf, config.tracking.disparity_sigma)), map_(map), timer_(timer),
       sequential_(sequential) {
   if (!sequential_) thread_ = std::thread([this] { Loop(); });
 }
@@ -229,8 +229,8 @@ void LocalMapper::CreateNewPoints(KeyFrame* keyframe) {
         const double u = uv.x(), v = uv.y();
         double e2 = (u - kp.pt.x) * (u - kp.pt.x) + (v - kp.pt.y) * (v - kp.pt.y);
         if (f.HasDepth(size_t(index))) {
-          const double ur = u - config_.bf / pc.z();
-          e2 += (ur - f.u_right[size_t(index)]) * (ur - f.u_right[size_t(index)]);
+          const double ur_error = intrinsics_.disparity_weight * (u - config_.bf / pc.z() - f.u_right[size_t(index)]);
+          e2 += ur_error * ur_error;
           return e2 <= config_.tracking.chi2_stereo * sigma2;
         }
         return e2 <= config_.tracking.chi2_mono * sigma2;
@@ -292,7 +292,8 @@ int LocalMapper::Fuse(KeyFrame* keyframe, const std::vector<MapPoint*>& points, 
       double e2 = (u - kp.pt.x) * (u - kp.pt.x) + (v - kp.pt.y) * (v - kp.pt.y);
       double threshold = config_.tracking.chi2_mono;
       if (f.HasDepth(size_t(idx))) {
-        e2 += (ur - f.u_right[size_t(idx)]) * (ur - f.u_right[size_t(idx)]);
+        const double ur_error = intrinsics_.disparity_weight * (ur - f.u_right[size_t(idx)]);
+        e2 += ur_error * ur_error;
         threshold = config_.tracking.chi2_stereo;
       }
       if (e2 > threshold * sigma2) continue;
@@ -441,9 +442,10 @@ void LocalMapper::LocalBundleAdjustment(KeyFrame* keyframe) {
       local[k]->cam_from_world = ba_keyframes[k].cam_from_world;
     }
   }
-  spdlog::debug("BA of keyframe {}: {} local, {} fixed keyframes, {} points, {} observations, {} outliers",
+  spdlog::debug("BA of keyframe {}: {} local, {} fixed keyframes, {} points, {} observations, {} outliers, "
+                "rmse {:.3f} -> {:.3f} px, {} iterations",
                 keyframe->id, local.size(), fixed.size(), points.size(), ba_observations.size(),
-                result.outlier_observations.size());
+                result.outlier_observations.size(), result.initial_rmse_px, result.final_rmse_px, result.num_iterations);
   for (size_t pi = 0; pi < points.size(); ++pi) {
     if (points[pi]->bad) continue;
     points[pi]->position = ba_points[pi].point_world;

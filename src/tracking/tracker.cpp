@@ -22,7 +22,7 @@ constexpr int kMinPoseMatches = 10;
 
 Tracker::Tracker(const SystemConfig& config, Map& map, StageTimer& timer)
     : config_(config), camera_(config.camera), pinhole_(config.camera.Undistorted()),
-      intrinsics_(ProjectionIntrinsics::From(config.camera, config.bf)),
+      intrinsics_(ProjectionIntrinsics::From(config.camera, config.bf, config.tracking.disparity_sigma)),
       pose_options_(PoseOptimizerOptions::FromTracking(config.tracking)), map_(map), timer_(timer),
       extractor_(config.camera, config) {}
 

@@ -120,8 +120,9 @@ double RelativeError(const Eigen::MatrixXd& analytic, const Eigen::MatrixXd& num
 }
 
 template <int kRows>
-void CheckPoseOnlyJacobian(std::mt19937& rng) {
-  const ProjectionIntrinsics intrinsics = TestIntrinsics();
+void CheckPoseOnlyJacobian(std::mt19937& rng, double disparity_weight = 1.0) {
+  ProjectionIntrinsics intrinsics = TestIntrinsics();
+  intrinsics.disparity_weight = disparity_weight;
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
   for (int trial = 0; trial < 20; ++trial) {
     const Rigid3 cam_from_world = Perturb(TestCamFromWorld(), 0.3, 0.5, rng);
@@ -159,8 +160,9 @@ TEST(ReprojectionResiduals, StereoPoseJacobianMatchesCentralDifferences) {
 }
 
 template <int kRows>
-void CheckBundleJacobians(std::mt19937& rng) {
-  const ProjectionIntrinsics intrinsics = TestIntrinsics();
+void CheckBundleJacobians(std::mt19937& rng, double disparity_weight = 1.0) {
+  ProjectionIntrinsics intrinsics = TestIntrinsics();
+  intrinsics.disparity_weight = disparity_weight;
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
   for (int trial = 0; trial < 20; ++trial) {
     const Rigid3 cam_from_world = Perturb(TestCamFromWorld(), 0.3, 0.5, rng);
@@ -204,6 +206,36 @@ void CheckBundleJacobians(std::mt19937& rng) {
     ASSERT_TRUE(cost.Evaluate(parameters, residual.data(), point_jacobians));
     EXPECT_EQ((point_only - point_jacobian).norm(), 0.0);
   }
+}
+
+TEST(ReprojectionResiduals, WeightedDisparityJacobiansMatchCentralDifferences) {
+  std::mt19937 rng(14);
+  CheckPoseOnlyJacobian<3>(rng, 4.0);
+  CheckBundleJacobians<3>(rng, 4.0);
+}
+
+TEST(ReprojectionResiduals, DisparityWeightScalesOnlyTheRightRow) {
+  ProjectionIntrinsics plain = TestIntrinsics(), weighted = TestIntrinsics();
+  weighted.disparity_weight = 3.0;
+  const Eigen::Vector3d point_world(0.2, -0.1, 2.0);
+  const Eigen::Vector2d pixel(300.0, 200.0);
+  const double u_right = 280.0, inv_sigma2 = 0.7;
+  auto residual_of = [&](const ProjectionIntrinsics& intrinsics) {
+    const PoseOnlyReprojectionCost<3> cost(intrinsics, point_world, pixel, u_right, inv_sigma2);
+    double block[7];
+    PoseToBlock(Rigid3::Identity(), block);
+    const double* parameters[1] = {block};
+    Eigen::Vector3d residual;
+    EXPECT_TRUE(cost.Evaluate(parameters, residual.data(), nullptr));
+    return residual;
+  };
+  const Eigen::Vector3d a = residual_of(plain), b = residual_of(weighted);
+  EXPECT_DOUBLE_EQ(b.x(), a.x());
+  EXPECT_DOUBLE_EQ(b.y(), a.y());
+  EXPECT_NEAR(b.z(), 3.0 * a.z(), 1e-12);
+  EXPECT_NE(a.z(), 0.0);
+  // The chi2 of the outlier test is the squared norm of the same weighted residual.
+  EXPECT_NEAR(ObservationChi2(weighted, point_world, pixel, u_right, inv_sigma2), b.squaredNorm(), 1e-9);
 }
 
 TEST(ReprojectionResiduals, MonoBundleJacobiansMatchCentralDifferences) {
@@ -295,101 +327,105 @@ TEST(ReprojectionResiduals, PointBehindCameraFailsEvaluation) {
 // J^T r is the exact gradient of 0.5 sum rho (central differences of the cost), and where no
 // kernel is active the Jacobian is the exact one.
 TEST(ReprojectionResiduals, BatchCostRobustResidualAndGradient) {
-  std::mt19937 rng(6);
-  const ProjectionIntrinsics intrinsics = TestIntrinsics();
-  const Rigid3 cam_from_world = TestCamFromWorld();
-  SyntheticMatches matches = MakeMatches(cam_from_world, 40, 0.5, 0.5, rng);
-  std::vector<PoseOnlyBatchCost::Item> items;
-  for (size_t i = 0; i < matches.observations.size(); ++i) {
-    const PoseObservation& observation = matches.observations[i];
-    PoseOnlyBatchCost::Item item;
-    item.point_world = observation.point_world;
-    item.observed = Eigen::Vector3d(observation.pixel.x(), observation.pixel.y(), observation.u_right);
-    item.sqrt_info = std::sqrt(observation.inv_sigma2);
-    item.stereo = observation.u_right >= 0.0;
-    item.huber_delta = (i % 4 == 3) ? 0.0 : std::sqrt(item.stereo ? 7.815 : 5.991);  // some plain
-    items.push_back(item);
-  }
-  const PoseOnlyBatchCost cost(intrinsics, items);
-  const int rows = cost.num_residuals();
-  const Rigid3 at = Perturb(cam_from_world, 0.01, 0.01, rng);
-  auto residual_at = [&](const Rigid3& pose) {
-    double block[7];
-    PoseToBlock(pose, block);
-    const double* parameters[1] = {block};
-    Eigen::VectorXd residual(rows);
-    EXPECT_TRUE(cost.Evaluate(parameters, residual.data(), nullptr));
-    return residual;
-  };
-  // 0.5 sum rho(chi2) evaluated independently of the cost function.
-  auto robust_cost_at = [&](const Rigid3& pose) {
-    double total = 0.0;
+  for (const double disparity_weight : {1.0, 2.5}) {
+    SCOPED_TRACE(disparity_weight);
+    std::mt19937 rng(6);
+    ProjectionIntrinsics intrinsics = TestIntrinsics();
+    intrinsics.disparity_weight = disparity_weight;
+    const Rigid3 cam_from_world = TestCamFromWorld();
+    SyntheticMatches matches = MakeMatches(cam_from_world, 40, 0.5, 0.5, rng);
+    std::vector<PoseOnlyBatchCost::Item> items;
+    for (size_t i = 0; i < matches.observations.size(); ++i) {
+      const PoseObservation& observation = matches.observations[i];
+      PoseOnlyBatchCost::Item item;
+      item.point_world = observation.point_world;
+      item.observed = Eigen::Vector3d(observation.pixel.x(), observation.pixel.y(), observation.u_right);
+      item.sqrt_info = std::sqrt(observation.inv_sigma2);
+      item.stereo = observation.u_right >= 0.0;
+      item.huber_delta = (i % 4 == 3) ? 0.0 : std::sqrt(item.stereo ? 7.815 : 5.991);  // some plain
+      items.push_back(item);
+    }
+    const PoseOnlyBatchCost cost(intrinsics, items);
+    const int rows = cost.num_residuals();
+    const Rigid3 at = Perturb(cam_from_world, 0.01, 0.01, rng);
+    auto residual_at = [&](const Rigid3& pose) {
+      double block[7];
+      PoseToBlock(pose, block);
+      const double* parameters[1] = {block};
+      Eigen::VectorXd residual(rows);
+      EXPECT_TRUE(cost.Evaluate(parameters, residual.data(), nullptr));
+      return residual;
+    };
+    // 0.5 sum rho(chi2) evaluated independently of the cost function.
+    auto robust_cost_at = [&](const Rigid3& pose) {
+      double total = 0.0;
+      for (size_t i = 0; i < items.size(); ++i) {
+        const PoseObservation& observation = matches.observations[i];
+        const double chi2 = ObservationChi2(intrinsics, pose * observation.point_world, observation.pixel,
+                                            observation.u_right, observation.inv_sigma2);
+        const double delta = items[i].huber_delta;
+        total += 0.5 * ((delta > 0 && chi2 > delta * delta) ? 2.0 * delta * std::sqrt(chi2) - delta * delta : chi2);
+      }
+      return total;
+    };
+    const Eigen::VectorXd residual = residual_at(at);
+    int row = 0, clipped = 0;
     for (size_t i = 0; i < items.size(); ++i) {
       const PoseObservation& observation = matches.observations[i];
-      const double chi2 = ObservationChi2(intrinsics, pose * observation.point_world, observation.pixel,
+      const int k = PoseOnlyBatchCost::RowsOf(items[i]);
+      const double chi2 = ObservationChi2(intrinsics, at * observation.point_world, observation.pixel,
                                           observation.u_right, observation.inv_sigma2);
       const double delta = items[i].huber_delta;
-      total += 0.5 * ((delta > 0 && chi2 > delta * delta) ? 2.0 * delta * std::sqrt(chi2) - delta * delta : chi2);
+      const bool is_clipped = delta > 0 && chi2 > delta * delta;
+      const double expected = is_clipped ? 2.0 * delta * std::sqrt(chi2) - delta * delta : chi2;
+      clipped += is_clipped;
+      EXPECT_NEAR(residual.segment(row, k).squaredNorm(), expected, 1e-9 * std::max(1.0, expected));
+      row += k;
     }
-    return total;
-  };
-  const Eigen::VectorXd residual = residual_at(at);
-  int row = 0, clipped = 0;
-  for (size_t i = 0; i < items.size(); ++i) {
-    const PoseObservation& observation = matches.observations[i];
-    const int k = PoseOnlyBatchCost::RowsOf(items[i]);
-    const double chi2 = ObservationChi2(intrinsics, at * observation.point_world, observation.pixel,
-                                        observation.u_right, observation.inv_sigma2);
-    const double delta = items[i].huber_delta;
-    const bool is_clipped = delta > 0 && chi2 > delta * delta;
-    const double expected = is_clipped ? 2.0 * delta * std::sqrt(chi2) - delta * delta : chi2;
-    clipped += is_clipped;
-    EXPECT_NEAR(residual.segment(row, k).squaredNorm(), expected, 1e-9 * std::max(1.0, expected));
-    row += k;
-  }
-  EXPECT_EQ(row, rows);
-  EXPECT_GT(clipped, 5);  // the robust branch is exercised
-  EXPECT_NEAR(0.5 * residual.squaredNorm(), robust_cost_at(at), 1e-9 * robust_cost_at(at));
+    EXPECT_EQ(row, rows);
+    EXPECT_GT(clipped, 5);  // the robust branch is exercised
+    EXPECT_NEAR(0.5 * residual.squaredNorm(), robust_cost_at(at), 1e-9 * robust_cost_at(at));
 
-  double block[7];
-  PoseToBlock(at, block);
-  const double* parameters[1] = {block};
-  Eigen::VectorXd dummy(rows);
-  Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor> lifted(rows, 7);
-  double* jacobians[1] = {lifted.data()};
-  ASSERT_TRUE(cost.Evaluate(parameters, dummy.data(), jacobians));
-  EXPECT_EQ(lifted.col(6).norm(), 0.0);
-  const Eigen::MatrixXd analytic = lifted.leftCols<6>();
+    double block[7];
+    PoseToBlock(at, block);
+    const double* parameters[1] = {block};
+    Eigen::VectorXd dummy(rows);
+    Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor> lifted(rows, 7);
+    double* jacobians[1] = {lifted.data()};
+    ASSERT_TRUE(cost.Evaluate(parameters, dummy.data(), jacobians));
+    EXPECT_EQ(lifted.col(6).norm(), 0.0);
+    const Eigen::MatrixXd analytic = lifted.leftCols<6>();
 
-  // Gradient of the robust cost in the tangent directions.
-  const double step = 1e-6;
-  Vector6d numeric_gradient;
-  Eigen::MatrixXd numeric_jacobian(rows, 6);
-  for (int k = 0; k < 6; ++k) {
-    Vector6d xi = Vector6d::Zero();
-    xi(k) = step;
-    numeric_gradient(k) = (robust_cost_at(Rigid3::Exp(xi) * at) - robust_cost_at(Rigid3::Exp(-xi) * at)) / (2.0 * step);
-    numeric_jacobian.col(k) = (residual_at(Rigid3::Exp(xi) * at) - residual_at(Rigid3::Exp(-xi) * at)) / (2.0 * step);
-  }
-  const Vector6d model_gradient = analytic.transpose() * residual;
-  EXPECT_LT((model_gradient - numeric_gradient).norm(), 1e-6 * numeric_gradient.norm())
-      << model_gradient.transpose() << "\n" << numeric_gradient.transpose();
+    // Gradient of the robust cost in the tangent directions.
+    const double step = 1e-6;
+    Vector6d numeric_gradient;
+    Eigen::MatrixXd numeric_jacobian(rows, 6);
+    for (int k = 0; k < 6; ++k) {
+      Vector6d xi = Vector6d::Zero();
+      xi(k) = step;
+      numeric_gradient(k) = (robust_cost_at(Rigid3::Exp(xi) * at) - robust_cost_at(Rigid3::Exp(-xi) * at)) / (2.0 * step);
+      numeric_jacobian.col(k) = (residual_at(Rigid3::Exp(xi) * at) - residual_at(Rigid3::Exp(-xi) * at)) / (2.0 * step);
+    }
+    const Vector6d model_gradient = analytic.transpose() * residual;
+    EXPECT_LT((model_gradient - numeric_gradient).norm(), 1e-6 * numeric_gradient.norm())
+        << model_gradient.transpose() << "\n" << numeric_gradient.transpose();
 
-  // Rows of items whose kernel is inactive carry the exact Jacobian.
-  row = 0;
-  int exact_rows = 0;
-  for (size_t i = 0; i < items.size(); ++i) {
-    const int k = PoseOnlyBatchCost::RowsOf(items[i]);
-    const double n = residual.segment(row, items[i].stereo ? 3 : 2).norm();
-    if (items[i].huber_delta <= 0.0 || n < items[i].huber_delta - 1e-3) {
-      for (int r = row; r < row + (items[i].stereo ? 3 : 2); ++r) {
-        EXPECT_LT((analytic.row(r) - numeric_jacobian.row(r)).norm(), 1e-6 * std::max(1.0, numeric_jacobian.row(r).norm()));
-        ++exact_rows;
+    // Rows of items whose kernel is inactive carry the exact Jacobian.
+    row = 0;
+    int exact_rows = 0;
+    for (size_t i = 0; i < items.size(); ++i) {
+      const int k = PoseOnlyBatchCost::RowsOf(items[i]);
+      const double n = residual.segment(row, items[i].stereo ? 3 : 2).norm();
+      if (items[i].huber_delta <= 0.0 || n < items[i].huber_delta - 1e-3) {
+        for (int r = row; r < row + (items[i].stereo ? 3 : 2); ++r) {
+          EXPECT_LT((analytic.row(r) - numeric_jacobian.row(r)).norm(), 1e-6 * std::max(1.0, numeric_jacobian.row(r).norm()));
+          ++exact_rows;
+        }
       }
+      row += k;
     }
-    row += k;
+    EXPECT_GT(exact_rows, 20);
   }
-  EXPECT_GT(exact_rows, 20);
 }
 
 // ---------------------------------------------------------------------------------------------

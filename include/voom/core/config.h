@@ -36,6 +36,9 @@ struct TrackingOptions {
   double chi2_stereo = 7.815;      // Tracking.chi2Stereo: 3-DoF outlier threshold (95%)
   int min_tracked_points = 30;     // Tracking.minTracked: fewer inliers after the local map = lost
   int max_frames_between_keyframes = 0;  // Tracking.maxFrames: 0 = Camera.fps
+  // Tracking.disparitySigma: sigma (px, pyramid level 0) of the virtual right coordinate
+  // u - bf / z in the pose and BA residuals; 1 is ORB-SLAM2's stereo value.
+  double disparity_sigma = 1.0;
 
   template <class V> void Visit(V&& v) {
     v("Tracking.matchThHigh", match_threshold_high, false);
@@ -46,6 +49,7 @@ struct TrackingOptions {
     v("Tracking.chi2Stereo", chi2_stereo, false);
     v("Tracking.minTracked", min_tracked_points, false);
     v("Tracking.maxFrames", max_frames_between_keyframes, false);
+    v("Tracking.disparitySigma", disparity_sigma, false);
   }
 };
 

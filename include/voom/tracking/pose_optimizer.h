@@ -30,9 +30,13 @@ namespace voom {
 struct ProjectionIntrinsics {
   double fx = 0, fy = 0, cx = 0, cy = 0;
   double bf = 0;
+  // Weight of the u_right row relative to the pixel rows: 1 / (its sigma in px at level 0).
+  // 1 is ORB-SLAM2's (a real stereo pair's u_right is a matched pixel); an RGB-D sensor's
+  // virtual u_right = u - bf / z is known far better (see Tracking.disparitySigma).
+  double disparity_weight = 1.0;
 
-  static ProjectionIntrinsics From(const PinholeCamera& camera, double bf) {
-    return ProjectionIntrinsics{camera.fx, camera.fy, camera.cx, camera.cy, bf};
+  static ProjectionIntrinsics From(const PinholeCamera& camera, double bf, double disparity_sigma = 1.0) {
+    return ProjectionIntrinsics{camera.fx, camera.fy, camera.cx, camera.cy, bf, 1.0 / disparity_sigma};
   }
 };
 

@@ -21,7 +21,8 @@
 //   predicted = [u, v]            u = fx X/Z + cx, v = fy Y/Z + cy             (mono, 2 rows)
 //   predicted = [u, v, u_right]   u_right = u - bf / Z                         (stereo, 3 rows)
 // and w = 1 / sigma^2 of the keypoint's pyramid level, so |r|^2 is the chi2 that the outlier test
-// compares against 5.991 (2 DoF) or 7.815 (3 DoF).
+// compares against 5.991 (2 DoF) or 7.815 (3 DoF). The u_right row is further multiplied by
+// ProjectionIntrinsics::disparity_weight (1 / its own sigma; 1 in ORB-SLAM2).
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -152,10 +153,22 @@ inline double ObservationChi2(const ProjectionIntrinsics& intrinsics, const Eige
   if (!ProjectStereo<3>(intrinsics, point_cam, &predicted, nullptr)) {
     return std::numeric_limits<double>::infinity();
   }
-  return inv_sigma2 * (Eigen::Vector3d(pixel.x(), pixel.y(), u_right) - predicted).squaredNorm();
+  Eigen::Vector3d error = Eigen::Vector3d(pixel.x(), pixel.y(), u_right) - predicted;
+  error.z() *= intrinsics.disparity_weight;
+  return inv_sigma2 * error.squaredNorm();
 }
 
 namespace internal {
+
+// Per-row sqrt information: sqrt(w) for u, v and sqrt(w) * disparity_weight for u_right.
+template <int kRows>
+inline Eigen::Matrix<double, kRows, 1> RowWeights(const ProjectionIntrinsics& intrinsics, double sqrt_info) {
+  Eigen::Matrix<double, kRows, 1> weights = Eigen::Matrix<double, kRows, 1>::Constant(sqrt_info);
+  if constexpr (kRows == 3) {
+    weights(2) *= intrinsics.disparity_weight;
+  }
+  return weights;
+}
 
 template <int kRows>
 inline Eigen::Matrix<double, kRows, 1> ObservedVector(const Eigen::Vector2d& pixel, double u_right) {
@@ -179,7 +192,7 @@ class PoseOnlyReprojectionCost final : public ceres::SizedCostFunction<kRows, 7>
       : intrinsics_(intrinsics),
         point_world_(point_world),
         observed_(internal::ObservedVector<kRows>(pixel, u_right)),
-        sqrt_info_(std::sqrt(inv_sigma2)) {}
+        sqrt_info_(internal::RowWeights<kRows>(intrinsics, std::sqrt(inv_sigma2))) {}
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
     const double* pose = parameters[0];
@@ -193,11 +206,11 @@ class PoseOnlyReprojectionCost final : public ceres::SizedCostFunction<kRows, 7>
       return false;
     }
     Eigen::Map<Eigen::Matrix<double, kRows, 1>> residual(residuals);
-    residual = sqrt_info_ * (observed_ - predicted);
+    residual = sqrt_info_.cwiseProduct(observed_ - predicted);
     if (want_jacobian) {
       // d r / d xi = -sqrt(w) d_pred [ -[x_c]_x | I ]
       Eigen::Map<Eigen::Matrix<double, kRows, 7, Eigen::RowMajor>> j(jacobians[0]);
-      const Eigen::Matrix<double, kRows, 3> a = -sqrt_info_ * d_pred;
+      const Eigen::Matrix<double, kRows, 3> a = -(sqrt_info_.asDiagonal() * d_pred);
       j.template leftCols<3>().noalias() = -a * SkewMatrix(point_cam);
       j.template middleCols<3>(3) = a;
       j.col(6).setZero();
@@ -215,7 +228,7 @@ class PoseOnlyReprojectionCost final : public ceres::SizedCostFunction<kRows, 7>
   ProjectionIntrinsics intrinsics_;
   Eigen::Vector3d point_world_;
   Eigen::Matrix<double, kRows, 1> observed_;
-  double sqrt_info_;
+  Eigen::Matrix<double, kRows, 1> sqrt_info_;
 };
 
 // Bundle-adjustment residual. Parameter blocks: the 7-double pose and the 3-double world point.
@@ -227,7 +240,7 @@ class ReprojectionCost final : public ceres::SizedCostFunction<kRows, 7, 3> {
                    double inv_sigma2)
       : intrinsics_(intrinsics),
         observed_(internal::ObservedVector<kRows>(pixel, u_right)),
-        sqrt_info_(std::sqrt(inv_sigma2)) {}
+        sqrt_info_(internal::RowWeights<kRows>(intrinsics, std::sqrt(inv_sigma2))) {}
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
     const double* pose = parameters[0];
@@ -244,9 +257,9 @@ class ReprojectionCost final : public ceres::SizedCostFunction<kRows, 7, 3> {
       return false;
     }
     Eigen::Map<Eigen::Matrix<double, kRows, 1>> residual(residuals);
-    residual = sqrt_info_ * (observed_ - predicted);
+    residual = sqrt_info_.cwiseProduct(observed_ - predicted);
     if (want_pose || want_point) {
-      const Eigen::Matrix<double, kRows, 3> a = -sqrt_info_ * d_pred;
+      const Eigen::Matrix<double, kRows, 3> a = -(sqrt_info_.asDiagonal() * d_pred);
       if (want_pose) {
         Eigen::Map<Eigen::Matrix<double, kRows, 7, Eigen::RowMajor>> j(jacobians[0]);
         j.template leftCols<3>().noalias() = -a * PoseOnlyReprojectionCost<kRows>::SkewMatrix(point_cam);
@@ -264,7 +277,7 @@ class ReprojectionCost final : public ceres::SizedCostFunction<kRows, 7, 3> {
  private:
   ProjectionIntrinsics intrinsics_;
   Eigen::Matrix<double, kRows, 1> observed_;
-  double sqrt_info_;
+  Eigen::Matrix<double, kRows, 1> sqrt_info_;
 };
 
 // All observations of one pose-only round in a single residual block: per-observation residual
@@ -333,8 +346,8 @@ class PoseOnlyBatchCost final : public ceres::CostFunction {
     if (!ProjectStereo<kRows>(intrinsics_, point_cam, &predicted, jacobian_out ? &d_pred : nullptr)) {
       return false;
     }
-    const Eigen::Matrix<double, kRows, 1> r =
-        item.sqrt_info * (item.observed.template head<kRows>() - predicted);
+    const Eigen::Matrix<double, kRows, 1> weights = internal::RowWeights<kRows>(intrinsics_, item.sqrt_info);
+    const Eigen::Matrix<double, kRows, 1> r = weights.cwiseProduct(item.observed.template head<kRows>() - predicted);
     const double delta = item.huber_delta;
     const bool robust = delta > 0.0;
     double scale = 1.0;  // sqrt(rho')
@@ -354,7 +367,7 @@ class PoseOnlyBatchCost final : public ceres::CostFunction {
     if (jacobian_out != nullptr) {
       Eigen::Map<Eigen::Matrix<double, kRows, 7, Eigen::RowMajor>> j(jacobian_out);
       // d r / d xi = -sqrt(w) d_pred [ -[x_c]_x | I ], scaled by sqrt(rho').
-      const Eigen::Matrix<double, kRows, 3> a = (-item.sqrt_info * scale) * d_pred;
+      const Eigen::Matrix<double, kRows, 3> a = -scale * (weights.asDiagonal() * d_pred);
       j.template leftCols<3>().noalias() = -a * PoseOnlyReprojectionCost<kRows>::SkewMatrix(point_cam);
       j.template middleCols<3>(3) = a;
       j.col(6).setZero();
