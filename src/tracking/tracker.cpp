@@ -502,6 +502,7 @@ bool Tracker::NeedNewKeyFrame(const Frame& frame) const {
   // 0.025 m), so keyframes are counted.
   const int min_observations = num_keyframes <= 2 ? 2 : 3;
   const int reference_matches = reference_keyframe_ ? reference_keyframe_->TrackedPoints(min_observations) : 0;
+  spdlog::debug("frame {}: keyframe decision: {} inliers, reference keyframe {} has {} points seen by >= {} keyframes", frame.id, matches_inliers_, reference_keyframe_ ? reference_keyframe_->id : -1, reference_matches, min_observations);
   const bool idle = sink_ ? sink_->Idle() : true;
   int tracked_close = 0, untracked_close = 0;
   for (size_t i = 0; i < frame.features.size(); ++i) {
@@ -518,7 +519,10 @@ bool Tracker::NeedNewKeyFrame(const Frame& frame) const {
   const bool idle_ok = idle;  // minimum frames between keyframes is 0 for RGB-D
   const bool weak = matches_inliers_ < reference_matches * 0.25 || need_close;
   const bool enough_new = (matches_inliers_ < reference_matches * ratio || need_close) && matches_inliers_ > 15;
-  if (!((timeout || idle_ok || weak) && enough_new)) return false;
+  // Keyframes are at most max_frames apart (DESIGN.md), also when the reference keyframe's
+  // points are too young to count: a slow camera over a static scene still gets keyframes.
+  const bool overdue = timeout && matches_inliers_ > 15;
+  if (!(((timeout || idle_ok || weak) && enough_new) || overdue)) return false;
   if (idle) return true;
   if (sink_) sink_->InterruptBundleAdjustment();
   return sink_ == nullptr || sink_->QueueSize() < 3;
