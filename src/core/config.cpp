@@ -219,6 +219,7 @@ void SystemConfig::Check() const {
     bad("Objects.observation", "must be m1 or m2, got '" + objects.observation + "'");
   if (!(objects.min_score >= 0 && objects.min_score <= 1)) bad("Objects.minScore", "must be in [0, 1]");
   if (!(objects.min_box_area >= 0)) bad("Objects.minBoxArea", "must be >= 0");
+  if (!(objects.border_margin >= 0)) bad("Objects.borderMargin", "must be >= 0");
   if (!(objects.max_box_area_fraction > 0 && objects.max_box_area_fraction <= 1)) bad("Objects.maxBoxAreaFraction", "must be in (0, 1]");
   if (!(objects.duplicate_iou_same > 0 && objects.duplicate_iou_same <= 1)) bad("Objects.duplicateIouSame", "must be in (0, 1]");
   if (!(objects.duplicate_iou_other > 0 && objects.duplicate_iou_other <= 1)) bad("Objects.duplicateIouOther", "must be in (0, 1]");

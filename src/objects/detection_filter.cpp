@@ -109,6 +109,9 @@ FilterResult FilterDetections(const std::vector<Detection>& detections, const Pi
     o.box = UndistortBox(o.raw_box, camera);
     o.ellipse = UndistortEllipse(RawEllipse(d), camera);
     o.box_ellipse = Ellipse::InscribedInBox(o.box);
+    const double m = options.border_margin;
+    o.truncated = o.raw_box.x1 <= m || o.raw_box.y1 <= m || o.raw_box.x2 >= camera.width - m ||
+                  o.raw_box.y2 >= camera.height - m;
     result.kept.push_back(o);
   }
   return result;

@@ -193,6 +193,115 @@ std::vector<Eigen::Vector3d> SampleObjectDepthPoints(const cv::Mat& depth, const
   return points;
 }
 
+namespace {
+
+// The slab of a flat visible surface (see SingleViewInitOptions::flat_ratio), or nothing
+// when the surface is curved or tilted between horizontal and upright.
+std::optional<Ellipsoid> FlatSurfaceEllipsoid(const std::vector<Eigen::Vector3d>& all_points_cam,
+                                              const Rigid3& world_from_cam, const Eigen::Vector3d& up_cam,
+                                              const SingleViewInitOptions& options) {
+  auto principal = [](const std::vector<Eigen::Vector3d>& points, Eigen::Vector3d* mean) {
+    *mean = Eigen::Vector3d::Zero();
+    for (const auto& p : points) *mean += p;
+    *mean /= double(points.size());
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    for (const auto& p : points) covariance += (p - *mean) * (p - *mean).transpose();
+    covariance /= double(points.size());
+    return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance);
+  };
+  // The dominant plane: a first fit, then the points near it (a box seen from above also
+  // shows a strip of its front side), refitted.
+  Eigen::Vector3d mean;
+  const auto first = principal(all_points_cam, &mean);
+  if (first.info() != Eigen::Success) return std::nullopt;
+  std::vector<Eigen::Vector3d> points_cam;
+  for (const auto& p : all_points_cam) {
+    if (std::abs(first.eigenvectors().col(0).dot(p - mean)) <= options.flat_inlier_distance) points_cam.push_back(p);
+  }
+  if (points_cam.size() < std::max<size_t>(5, size_t(options.flat_min_inliers * all_points_cam.size()))) {
+    return std::nullopt;
+  }
+  const auto eigen = principal(points_cam, &mean);
+  if (eigen.info() != Eigen::Success) return std::nullopt;
+  const Eigen::Vector3d spread = eigen.eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
+  if (!(spread(0) < options.flat_ratio * spread(1)) || !(spread(0) < options.flat_max_rms)) return std::nullopt;
+  const Eigen::Vector3d normal = eigen.eigenvectors().col(0);
+  const double cos_limit = std::cos(options.flat_normal_degrees * kPi / 180.0);
+  const double along_up = std::abs(normal.dot(up_cam));
+  const Eigen::Vector3d z = up_cam;
+  Eigen::Vector3d x, y;
+  int thin = -1;  // index of the thin semi-axis
+  if (along_up >= cos_limit) {
+    // Lying flat: x along the surface's horizontal principal direction.
+    x = eigen.eigenvectors().col(2) - eigen.eigenvectors().col(2).dot(z) * z;
+    if (x.norm() < 1e-6) return std::nullopt;
+    x.normalize();
+    y = z.cross(x);
+    thin = 2;
+  } else if (along_up <= std::sqrt(1.0 - cos_limit * cos_limit)) {
+    // Upright, facing the camera: y along the horizontal normal, away from the camera.
+    y = normal - normal.dot(z) * z;
+    if (y.norm() < 1e-6) return std::nullopt;
+    y.normalize();
+    if (y.dot(mean) < 0) y = -y;
+    x = y.cross(z);
+    thin = 1;
+  } else {
+    return std::nullopt;
+  }
+  Eigen::Matrix3d r_co;
+  r_co.col(0) = x;
+  r_co.col(1) = y;
+  r_co.col(2) = z;
+  std::vector<double> coordinate[3];
+  for (const auto& p : points_cam) {
+    for (int k = 0; k < 3; ++k) coordinate[k].push_back(r_co.col(k).dot(p));
+  }
+  Eigen::Vector3d axes, mid;
+  for (int k = 0; k < 3; ++k) {
+    const double lo = Quantile(coordinate[k], options.percentile), hi = Quantile(coordinate[k], 1.0 - options.percentile);
+    mid(k) = 0.5 * (lo + hi);
+    axes(k) = std::max(options.min_axis, 0.5 * (hi - lo) / options.flat_coverage);
+  }
+  double smaller_in_plane = 1e300;
+  for (int k = 0; k < 3; ++k) {
+    if (k != thin) smaller_in_plane = std::min(smaller_in_plane, axes(k));
+  }
+  axes(thin) = std::max(options.min_axis, options.flat_thickness_fraction * smaller_in_plane);
+  // The visible face is the slab's top (lying) or front (upright): the centre is behind it.
+  mid(thin) += thin == 2 ? -axes(thin) : axes(thin);
+  const Eigen::Vector3d center_cam = r_co * mid;
+  Ellipsoid e;
+  e.center = world_from_cam * center_cam;
+  e.rotation = Eigen::Quaterniond(world_from_cam.RotationMatrix() * r_co).normalized();
+  e.axes = axes;
+  if (!e.IsFinite()) return std::nullopt;
+  return e;
+}
+
+// Percentile range of the points along their smallest principal direction: the visible
+// cap's depth, unaffected by a tilt of the object about the vertical.
+double ThicknessSpread(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& mean, double lo,
+                       double hi) {
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) covariance += (p - mean) * (p - mean).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
+  if (eigen.info() != Eigen::Success) return 0.0;
+  const Eigen::Vector3d normal = eigen.eigenvectors().col(0);
+  std::vector<double> along;
+  along.reserve(points.size());
+  for (const auto& p : points) along.push_back(normal.dot(p));
+  return Quantile(along, hi) - Quantile(along, lo);
+}
+
+// The semi-axis along the viewing direction of a curved surface (see curved_depth_factor).
+double CurvedDepthSemiAxis(double depth_spread, double ax, double az, const SingleViewInitOptions& options) {
+  const double upper = std::min(ax, az);
+  return std::clamp(options.curved_depth_factor * depth_spread, std::min(options.min_axis, upper), upper);
+}
+
+}  // namespace
+
 std::optional<SingleViewInitResult> InitializeEllipsoidFromPoints(const std::vector<Eigen::Vector3d>& points_cam,
                                                                   const Rigid3& world_from_cam,
                                                                   const std::optional<Eigen::Vector3d>& world_up,
@@ -231,14 +340,16 @@ std::optional<SingleViewInitResult> InitializeEllipsoidFromPoints(const std::vec
   const double x_lo = Quantile(px, lo), x_hi = Quantile(px, hi);
   const double z_lo = Quantile(pz, lo), z_hi = Quantile(pz, hi);
   const double front = Quantile(py, lo);
+  const double depth_spread = ThicknessSpread(points_cam, mean, lo, hi);
   const double fraction = std::max(1e-3, options.percentile_axis_fraction);
   const double ax = std::max(options.min_axis, 0.5 * (x_hi - x_lo) / fraction);
   const double az = std::max(options.min_axis, 0.5 * (z_hi - z_lo) / fraction);
-  const double ay = std::min(ax, az);
+  const double ay = CurvedDepthSemiAxis(depth_spread, ax, az, options);
   const Eigen::Vector3d center_cam = 0.5 * (x_lo + x_hi) * x + (front + ay) * y + 0.5 * (z_lo + z_hi) * z;
 
   SingleViewInitResult result;
   result.depth_points = int(points_cam.size());
+  result.depth_spread = depth_spread;
   result.ellipsoid.center = world_from_cam * center_cam;
   result.ellipsoid.rotation = Eigen::Quaterniond(r_wc * r_co).normalized();
   result.ellipsoid.axes = Eigen::Vector3d(ax, ay, az);
@@ -251,14 +362,20 @@ std::optional<SingleViewInitResult> InitializeEllipsoidFromDepth(const cv::Mat& 
                                                                  const Rigid3& world_from_cam,
                                                                  const std::optional<Eigen::Vector3d>& world_up,
                                                                  const SingleViewInitOptions& options) {
-  auto result = InitializeEllipsoidFromPoints(SampleObjectDepthPoints(depth, box, camera, options), world_from_cam,
-                                              world_up, options);
+  const std::vector<Eigen::Vector3d> points = SampleObjectDepthPoints(depth, box, camera, options);
+  auto result = InitializeEllipsoidFromPoints(points, world_from_cam, world_up, options);
   if (!result) return result;
+  const Eigen::Vector3d up_cam = world_up ? (world_from_cam.RotationMatrix().transpose() * world_up->normalized()).eval()
+                                          : Eigen::Vector3d(0, -1, 0);
+  if (auto slab = FlatSurfaceEllipsoid(points, world_from_cam, up_cam, options)) {
+    result->ellipsoid = *slab;
+    return result;
+  }
   // The depth samples come from the shrunk box, so their lateral spread underestimates
   // the object. The box is the silhouette: its inscribed ellipse, undistorted and
   // back-projected onto the plane through the centre parallel to the image, gives the
   // lateral semi-axes (its extents along the object's x and z). The centre depth depends
-  // on the depth semi-axis (min of the lateral ones), so iterate a few times.
+  // on the depth semi-axis (bounded by the lateral ones), so iterate a few times.
   Ellipsoid& e = result->ellipsoid;
   const Rigid3 cam_from_world = world_from_cam.Inverse();
   const Eigen::Matrix3d r_co = (cam_from_world.rotation() * e.rotation).toRotationMatrix();
@@ -279,7 +396,7 @@ std::optional<SingleViewInitResult> InitializeEllipsoidFromDepth(const cv::Mat& 
     }
     const double ax = std::max(options.min_axis, 0.5 * (x_hi - x_lo));
     const double az = std::max(options.min_axis, 0.5 * (z_hi - z_lo));
-    const double ay = std::min(ax, az);
+    const double ay = CurvedDepthSemiAxis(result->depth_spread, ax, az, options);
     e.axes = Eigen::Vector3d(ax, ay, az);
     center_cam += (front + ay - center_cam.dot(y)) * y;
   }

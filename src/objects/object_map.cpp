@@ -123,7 +123,9 @@ std::optional<Ellipsoid> ObjectMap::InitializeObject(const KeyframeObjectsInput&
   if (z > options_.min_depth) {
     const double ax = 0.5 * detection.box.Width() * z / input.camera.fx;
     const double az = 0.5 * detection.box.Height() * z / input.camera.fy;
-    e.axes = Eigen::Vector3d(std::max(ax, options_.init.min_axis), std::max(std::min(ax, az), options_.init.min_axis),
+    // The depth semi-axis keeps the points' estimate, bounded by the new lateral ones.
+    const double ay = std::min(e.axes.y(), std::min(ax, az));
+    e.axes = Eigen::Vector3d(std::max(ax, options_.init.min_axis), std::max(ay, options_.init.min_axis),
                              std::max(az, options_.init.min_axis));
   }
   return e;
@@ -190,7 +192,7 @@ KeyframeObjectsResult ObjectMap::AddKeyframe(const KeyframeObjectsInput& input) 
   result.detection_objects.assign(input.detections.size(), -1);
   std::set<int64_t> touched;
   auto observe = [&](Object& object, const ObjectDetection& d) {
-    ObjectObservation obs{input.keyframe_id, d.category, d.score, d.ellipse, d.box};
+    ObjectObservation obs{input.keyframe_id, d.category, d.score, d.ellipse, d.box, d.truncated};
     auto same = std::find_if(object.observations.begin(), object.observations.end(),
                              [&](const ObjectObservation& x) { return x.keyframe_id == input.keyframe_id; });
     if (same == object.observations.end()) {
@@ -215,6 +217,7 @@ KeyframeObjectsResult ObjectMap::AddKeyframe(const KeyframeObjectsInput& input) 
   for (size_t i = 0; i < input.detections.size(); ++i) {
     if (result.detection_objects[i] >= 0) continue;
     const ObjectDetection& d = input.detections[i];
+    if (d.truncated) continue;  // its extent is unknown
     int inside = 0;
     for (const auto& mp : input.map_points) inside += d.box.Contains(mp.pixel) ? 1 : 0;
     if (inside < options_.objects.min_points_new_object) continue;
@@ -225,6 +228,7 @@ KeyframeObjectsResult ObjectMap::AddKeyframe(const KeyframeObjectsInput& input) 
     Object object;
     object.id = next_id_++;
     object.ellipsoid = *ellipsoid;
+    object.prior = *ellipsoid;
     const int64_t id = object.id;
     objects_.emplace(id, std::move(object));
     observe(objects_.at(id), d);
@@ -319,6 +323,7 @@ std::vector<RefinementObservation> ObjectMap::ObservationsLocked(
     const Object& object, const std::unordered_map<int64_t, Rigid3>* poses) const {
   std::vector<RefinementObservation> observations;
   for (const auto& o : object.observations) {
+    if (o.truncated) continue;
     auto kf = keyframes_.find(o.keyframe_id);
     std::optional<Rigid3> world_from_cam;
     if (poses) {
@@ -338,7 +343,7 @@ std::vector<RefinementObservation> ObjectMap::ObservationsLocked(
 RefinementSummary ObjectMap::RefineLocked(Object& object, const std::unordered_map<int64_t, Rigid3>* poses) {
   RefinementOptions refinement = options_.refinement;
   refinement.model = options_.observation;
-  return RefineEllipsoid(ObservationsLocked(object, poses), &object.ellipsoid, refinement);
+  return RefineEllipsoid(ObservationsLocked(object, poses), &object.ellipsoid, refinement, &object.prior);
 }
 
 std::vector<std::pair<int64_t, RefinementSummary>> ObjectMap::RefineObjects(const std::vector<int64_t>* ids,
@@ -361,7 +366,7 @@ std::vector<std::pair<int64_t, RefinementSummary>> ObjectMap::RefineObjects(cons
   struct Job {
     int64_t id;
     size_t num_observations;
-    Ellipsoid ellipsoid;
+    Ellipsoid ellipsoid, prior;
     std::vector<RefinementObservation> observations;
     RefinementSummary summary;
   };
@@ -370,13 +375,13 @@ std::vector<std::pair<int64_t, RefinementSummary>> ObjectMap::RefineObjects(cons
     std::lock_guard<std::mutex> lock(mutex_);
     for (const auto& [id, object] : objects_) {
       if (ids && std::find(ids->begin(), ids->end(), id) == ids->end()) continue;
-      jobs.push_back({id, object.observations.size(), object.ellipsoid, ObservationsLocked(object, &poses), {}});
+      jobs.push_back({id, object.observations.size(), object.ellipsoid, object.prior, ObservationsLocked(object, &poses), {}});
     }
   }
   RefinementOptions refinement = options_.refinement;
   refinement.model = options_.observation;
   // Solved without the lock, so tracking (Associate) is not held up.
-  for (Job& job : jobs) job.summary = RefineEllipsoid(job.observations, &job.ellipsoid, refinement);
+  for (Job& job : jobs) job.summary = RefineEllipsoid(job.observations, &job.ellipsoid, refinement, &job.prior);
   std::vector<std::pair<int64_t, RefinementSummary>> out;
   std::lock_guard<std::mutex> lock(mutex_);
   for (Job& job : jobs) {

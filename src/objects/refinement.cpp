@@ -1,6 +1,7 @@
 // Ceres is confined to this file within the objects module.
 #include "voom/objects/refinement.h"
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 
@@ -65,7 +66,7 @@ struct LogAxesPrior {
 }  // namespace
 
 RefinementSummary RefineEllipsoid(const std::vector<RefinementObservation>& observations, Ellipsoid* ellipsoid,
-                                  const RefinementOptions& options) {
+                                  const RefinementOptions& options, const Ellipsoid* prior) {
   RefinementSummary summary;
   if (ellipsoid == nullptr || !ellipsoid->IsFinite() || !(ellipsoid->axes.minCoeff() > 0)) return summary;
   const double lo = std::log(options.min_axis), hi = std::log(options.max_axis);
@@ -89,14 +90,20 @@ RefinementSummary RefineEllipsoid(const std::vector<RefinementObservation>& obse
     ++summary.observations_used;
   }
   if (summary.observations_used < std::max(1, options.min_observations)) return summary;
+  const bool use_prior = prior != nullptr && prior->IsFinite() && prior->axes.minCoeff() > 0;
   if (options.center_prior_px_per_m > 0) {
+    const Eigen::Vector3d center0 = use_prior ? prior->center : ellipsoid->center;
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CenterPrior, 3, 3>(
-                                 new CenterPrior{ellipsoid->center, options.center_prior_px_per_m}),
+                                 new CenterPrior{center0, options.center_prior_px_per_m}),
                              nullptr, center);
   }
   if (options.log_axes_prior_px > 0) {
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<LogAxesPrior, 3, 3>(new LogAxesPrior{
-                                 Eigen::Vector3d(log_axes[0], log_axes[1], log_axes[2]), options.log_axes_prior_px}),
+    Eigen::Vector3d log_axes0(log_axes[0], log_axes[1], log_axes[2]);
+    if (use_prior) {
+      for (int i = 0; i < 3; ++i) log_axes0[i] = std::clamp(std::log(prior->axes[i]), lo, hi);
+    }
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<LogAxesPrior, 3, 3>(
+                                 new LogAxesPrior{log_axes0, options.log_axes_prior_px}),
                              nullptr, log_axes);
   }
   problem.SetManifold(quaternion, new ceres::QuaternionManifold());

@@ -99,6 +99,21 @@ TEST(DetectionFilter, RejectsWithTheRightReason) {
   EXPECT_EQ(CheckDetection(MakeRaw(100, 100, 200, 180, 41, 0.8), cam, strict), RejectReason::kLowScore);
 }
 
+TEST(DetectionFilter, FlagsBoxesCutByTheImageBorder) {
+  const PinholeCamera cam = Camera();
+  ObjectOptions options;  // border margin 5 px
+  const std::vector<Detection> detections = {MakeRaw(100, 100, 200, 180), MakeRaw(560, 300, 640, 480, 56),
+                                             MakeRaw(2, 100, 90, 180, 62), MakeRaw(6, 6, 120, 120, 73)};
+  const FilterResult r = FilterDetections(detections, cam, options);
+  ASSERT_EQ(r.kept.size(), 4u);
+  EXPECT_FALSE(r.kept[0].truncated);
+  EXPECT_TRUE(r.kept[1].truncated);   // touches the right and bottom borders
+  EXPECT_TRUE(r.kept[2].truncated);   // 2 px from the left border
+  EXPECT_FALSE(r.kept[3].truncated);  // 6 px from the borders
+  options.border_margin = 10;
+  EXPECT_TRUE(FilterDetections(detections, cam, options).kept[3].truncated);
+}
+
 TEST(DetectionFilter, DropsDuplicatesKeepingTheHigherScore) {
   const PinholeCamera cam = Camera();
   std::vector<Detection> ds = {

@@ -637,6 +637,93 @@ TEST(SingleViewInit, RecoversRayCastEllipsoid) {
   }
 }
 
+// Depth image of a box (centre, rotation, half sizes) in front of a fronto-parallel wall.
+cv::Mat RenderBoxDepth(const Ellipsoid& box, const Rigid3& world_from_cam, const PinholeCamera& cam,
+                       double wall_depth) {
+  cv::Mat depth(cam.height, cam.width, CV_32F);
+  const Eigen::Matrix3d r_ow = box.rotation.conjugate().toRotationMatrix();
+  const Eigen::Vector3d eye = world_from_cam.translation();
+  const Eigen::Matrix3d r_wc = world_from_cam.RotationMatrix();
+  for (int v = 0; v < cam.height; ++v) {
+    for (int u = 0; u < cam.width; ++u) {
+      const Eigen::Vector2d ideal = cam.Undistort({double(u), double(v)});
+      const Eigen::Vector3d ray_cam((ideal.x() - cam.cx) / cam.fx, (ideal.y() - cam.cy) / cam.fy, 1.0);
+      const Eigen::Vector3d o = r_ow * (eye - box.center), d = r_ow * (r_wc * ray_cam);
+      double t_near = -1e300, t_far = 1e300;  // slab test
+      for (int k = 0; k < 3; ++k) {
+        if (std::abs(d(k)) < 1e-12) {
+          if (std::abs(o(k)) > box.axes(k)) t_near = 1e300;
+          continue;
+        }
+        double t1 = (-box.axes(k) - o(k)) / d(k), t2 = (box.axes(k) - o(k)) / d(k);
+        if (t1 > t2) std::swap(t1, t2);
+        t_near = std::max(t_near, t1);
+        t_far = std::min(t_far, t2);
+      }
+      depth.at<float>(v, u) = float(t_near <= t_far && t_near > 0 ? t_near : wall_depth);
+    }
+  }
+  return depth;
+}
+
+TEST(SingleViewInit, FlatSurfacesGiveSlabs) {
+  // A monitor standing upright, turned 0.35 rad, and a book lying on a table seen from
+  // above at 45 degrees: the visible face is planar, so the object is a slab whose thin
+  // semi-axis is along the face normal, not the smaller lateral extent.
+  const PinholeCamera cam = TestCamera();
+  struct Case {
+    Rigid3 world_from_cam;
+    Eigen::Vector3d half_size;  // object x, y, z
+    double yaw;
+    int thin;                   // object axis of the slab's normal
+  };
+  Eigen::Matrix3d level;  // camera looking along world +y, world z up
+  level << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+  const Eigen::Matrix3d down = level * Eigen::AngleAxisd(-0.25 * kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const std::vector<Case> cases = {
+      {Rigid3(level, Eigen::Vector3d(0.45, 0.2, 0.9)), {0.30, 0.03, 0.20}, 0.35, 1},
+      {Rigid3(down, Eigen::Vector3d(0.45, 0.6, 1.55)), {0.11, 0.075, 0.02}, 0.3, 2},
+  };
+  for (const Case& c : cases) {
+    Ellipsoid truth;  // the box's centre, rotation and half sizes
+    truth.center = Eigen::Vector3d(0.45, 1.4, 0.85);
+    truth.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(c.yaw, Eigen::Vector3d::UnitZ()));
+    truth.axes = c.half_size;
+    const cv::Mat depth = RenderBoxDepth(truth, c.world_from_cam, cam, 4.0);
+    // Detection box: bounding box of the projected corners, padded by 2 px.
+    Box box{1e9, 1e9, -1e9, -1e9};
+    const Rigid3 cam_from_world = c.world_from_cam.Inverse();
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3d local((corner & 1 ? 1 : -1) * c.half_size.x(), (corner & 2 ? 1 : -1) * c.half_size.y(),
+                                  (corner & 4 ? 1 : -1) * c.half_size.z());
+      const Eigen::Vector2d px = cam.Project(cam_from_world * (truth.center + truth.rotation * local));
+      box = {std::min(box.x1, px.x()), std::min(box.y1, px.y()), std::max(box.x2, px.x()), std::max(box.y2, px.y())};
+    }
+    box = {box.x1 - 2, box.y1 - 2, box.x2 + 2, box.y2 + 2};
+    auto init = InitializeEllipsoidFromDepth(depth, box, cam, c.world_from_cam, Eigen::Vector3d(0, 0, 1));
+    ASSERT_TRUE(init.has_value());
+    const Ellipsoid& e = init->ellipsoid;
+    std::cout << "[ slab ] centre error " << 100 * (e.center - truth.center).norm() << " cm, axes "
+              << e.axes.transpose() << " (box half sizes " << c.half_size.transpose() << ")\n";
+    // The thin axis points along the face normal (the truth's axis `thin`).
+    const Eigen::Vector3d normal = truth.rotation * Eigen::Vector3d::Unit(c.thin);
+    int thin = 0;
+    e.axes.minCoeff(&thin);
+    EXPECT_GT(std::abs((e.rotation * Eigen::Vector3d::Unit(thin)).dot(normal)), 0.97);
+    EXPECT_LT(e.axes(thin), 0.06);
+    // In-plane extents within 25% of the box's half sizes, centre within 2.5 cm.
+    std::vector<double> got, want;
+    for (int k = 0; k < 3; ++k) {
+      if (k != thin) got.push_back(e.axes(k));
+      if (k != c.thin) want.push_back(c.half_size(k));
+    }
+    std::sort(got.begin(), got.end());
+    std::sort(want.begin(), want.end());
+    for (size_t k = 0; k < 2; ++k) EXPECT_NEAR(got[k], want[k], 0.25 * want[k]) << k;
+    EXPECT_LT((e.center - truth.center).norm(), 0.025);
+  }
+}
+
 TEST(SingleViewInit, FailsWithoutDepth) {
   const PinholeCamera cam = TestCamera();
   cv::Mat empty_depth(cam.height, cam.width, CV_32F, cv::Scalar(0));

@@ -116,6 +116,47 @@ INSTANTIATE_TEST_SUITE_P(Models, RefinementTest,
                                            RefinementCase{ObservationModel::kM1, "M1"}),
                          [](const auto& info) { return std::string(info.param.name); });
 
+TEST(Refinement, PriorHoldsTheAxisTheViewsDoNotObserve) {
+  // Five views from almost the same direction see the ellipsoid's outline; its extent
+  // along the view shows only through perspective, below the outline noise. Starting from
+  // a wrong depth axis, the prior on the depth initialisation brings it back; without a
+  // prior the noise decides.
+  const PinholeCamera cam = Camera();
+  Ellipsoid truth;
+  truth.center = Eigen::Vector3d(0.0, 2.0, 0.8);
+  truth.axes = Eigen::Vector3d(0.25, 0.04, 0.15);  // thin along world y, the viewing direction
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0, 1.5);
+  std::vector<RefinementObservation> observations;
+  for (int k = 0; k < 5; ++k) {
+    const Eigen::Vector3d eye(-0.02 + 0.01 * k, 0.5, 0.8 + 0.005 * k);
+    const Rigid3 cam_from_world = LookAt(eye, truth.center).Inverse();
+    const ProjectionResult p = ProjectEllipsoid(truth, cam_from_world, cam);
+    ASSERT_TRUE(p.visible());
+    // 1.5 px noise on the outline, refitted: more than the perspective effect of the depth axis.
+    std::vector<Eigen::Vector2d> outline = p.ellipse.SampleBoundary(60);
+    for (auto& q : outline) q += Eigen::Vector2d(noise(rng), noise(rng));
+    observations.push_back({cam_from_world, cam, *FitEllipse(outline)});
+  }
+  Ellipsoid start = truth;
+  start.axes.y() = 0.15;  // as thick as it is tall
+  Ellipsoid prior = truth;
+  prior.axes.y() = 0.05;  // the depth initialisation: about right
+  RefinementOptions options;
+  Ellipsoid with_prior = start, without_prior = start;
+  ASSERT_TRUE(RefineEllipsoid(observations, &with_prior, options, &prior).refined);
+  options.log_axes_prior_px = 0;
+  options.center_prior_px_per_m = 0;
+  RefineEllipsoid(observations, &without_prior, options);
+  std::cout << "[ refine prior ] depth semi-axis " << with_prior.axes.y() << " with the prior, "
+            << without_prior.axes.y() << " without (truth 0.04, prior 0.05, start 0.15)\n";
+  EXPECT_LT(std::abs(with_prior.axes.y() - 0.05), 0.015) << with_prior.axes.transpose();
+  EXPECT_LT(std::abs(with_prior.axes.y() - truth.axes.y()), std::abs(without_prior.axes.y() - truth.axes.y()));
+  // The observed axes are unaffected by the prior.
+  EXPECT_NEAR(with_prior.axes.x(), truth.axes.x(), 0.02);
+  EXPECT_NEAR(with_prior.axes.z(), truth.axes.z(), 0.02);
+}
+
 TEST(Refinement, TooFewOrInvisibleObservationsLeaveTheEllipsoidUnchanged) {
   const PinholeCamera cam = Camera();
   Ellipsoid e;
@@ -443,6 +484,17 @@ TEST(ObjectMap, MergesDuplicatesAndNeedsMapPointsToCreate) {
   EXPECT_TRUE(r.created.empty());
   EXPECT_EQ(map.size(), 1u);
 
+  // A detection cut by the image border creates no object (its extent is unknown), but
+  // once the object exists it is associated and counted, without entering refinement.
+  KeyframeObjectsInput truncated = input;
+  truncated.keyframe_id = 4;
+  truncated.detections = {empty.detections[0]};
+  truncated.detections[0].truncated = true;
+  truncated.associations = {-1};
+  r = map.AddKeyframe(truncated);
+  EXPECT_TRUE(r.created.empty());
+  EXPECT_EQ(map.size(), 1u);
+
   // Without depth the map points inside the box initialise the object.
   KeyframeObjectsInput no_depth = input;
   no_depth.keyframe_id = 3;
@@ -452,6 +504,14 @@ TEST(ObjectMap, MergesDuplicatesAndNeedsMapPointsToCreate) {
   r = map.AddKeyframe(no_depth);
   ASSERT_EQ(r.created.size(), 1u);
   EXPECT_LT((map.Find(r.created[0])->ellipsoid.center - scene.objects[0].ellipsoid.center).norm(), 0.06);
+  truncated.keyframe_id = 5;
+  truncated.associations = {r.created[0]};
+  r = map.AddKeyframe(truncated);
+  EXPECT_EQ(r.detection_objects[0], truncated.associations[0]);
+  const std::optional<Object> cup = map.Find(truncated.associations[0]);
+  ASSERT_TRUE(cup.has_value());
+  EXPECT_EQ(cup->NumKeyframes(), 2);
+  EXPECT_TRUE(cup->observations.back().truncated);
 
   // Removing the keyframes drops their observations and the emptied objects.
   EXPECT_EQ(map.RemoveKeyframe(1).size(), 1u);

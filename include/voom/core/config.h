@@ -84,6 +84,10 @@ struct ObjectOptions {
   int min_points_new_object = 5;      // Objects.minPointsNew: map points inside a detection to create
   int cull_min_keyframes = 2;         // Objects.cullMinKeyframes: objects seen in <= this many keyframes...
   int cull_after_keyframes = 5;       // Objects.cullAfterKeyframes: ...are culled this many keyframes later
+  // Objects.borderMargin: a box within this many pixels of the image border is truncated:
+  // it is associated (identity, category votes) but neither creates an object nor enters
+  // the W2 refinement, whose full-outline ellipse it does not show.
+  double border_margin = 5.0;
 
   template <class V> void Visit(V&& v) {
     v("Objects.mode", mode, false);
@@ -100,6 +104,7 @@ struct ObjectOptions {
     v("Objects.minPointsNew", min_points_new_object, false);
     v("Objects.cullMinKeyframes", cull_min_keyframes, false);
     v("Objects.cullAfterKeyframes", cull_after_keyframes, false);
+    v("Objects.borderMargin", border_margin, false);
   }
 };
 

@@ -41,6 +41,7 @@ struct ObjectDetection {
   Box box;               // undistorted
   Ellipse ellipse;       // M2: the JSON ellipse, undistorted
   Ellipse box_ellipse;   // M1: ellipse inscribed in the undistorted box
+  bool truncated = false;  // raw box within Objects.borderMargin of the image border
 
   const Ellipse& Observed(ObservationModel model) const {
     return model == ObservationModel::kM1 ? box_ellipse : ellipse;

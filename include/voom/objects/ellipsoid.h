@@ -109,11 +109,36 @@ struct SingleViewInitOptions {
   // lateral coordinate follows the semicircle law, whose 2% quantile lies at 0.9 axis.
   double percentile_axis_fraction = 0.9;
   double min_axis = 0.01;           // metres
+  // A flat visible surface (a monitor's screen, a keyboard or book lying on a table): its
+  // samples' smallest principal spread below flat_ratio of the middle one and below
+  // flat_max_rms metres. The object is then a slab: horizontal (surface normal within
+  // flat_normal_degrees of up) or upright (normal within that of horizontal), with its
+  // in-plane semi-axes from the samples' percentile range divided by flat_coverage and a
+  // thin semi-axis along the normal of flat_thickness_fraction times the smaller in-plane
+  // one. The samples of the 80% shrunk box span 0.77 of a frontal face ([p, 1 - p] of
+  // 80%) and more of a face seen obliquely from above: 0.85 is between the two.
+  double flat_ratio = 0.08;
+  // The plane is refitted to the samples within flat_inlier_distance (m) of a first fit,
+  // which must be at least flat_min_inliers of them (a box seen from above shows a strip
+  // of its side too).
+  double flat_inlier_distance = 0.008;
+  double flat_min_inliers = 0.7;
+  double flat_max_rms = 0.02;
+  double flat_normal_degrees = 30.0;
+  double flat_coverage = 0.85;
+  double flat_thickness_fraction = 0.15;
+  // Otherwise (a curved surface) the depth semi-axis is this times the samples' depth
+  // spread (their [p, 1 - p] range along their smallest principal direction, so a tilt
+  // about the vertical does not count), at most the smaller lateral semi-axis. On
+  // ray-cast ellipsoids the samples of the shrunk box span 0.63-0.70 of the semi-axis
+  // along the view (its corners reach the silhouette's rim, its edge midpoints do not).
+  double curved_depth_factor = 1.5;
 };
 
 struct SingleViewInitResult {
   Ellipsoid ellipsoid;
   int depth_points = 0;  // points kept after the robust depth test
+  double depth_spread = 0;  // their [p, 1 - p] range along their smallest principal direction (m)
 };
 
 // `depth` is CV_32F metres laid out as the (distorted) colour image (<= 0 / non-finite =
@@ -121,10 +146,12 @@ struct SingleViewInitResult {
 // distortion. The object's z axis is `world_up` when given (unit, world frame), else the
 // camera's -y axis; its y axis is the horizontal component of the viewing ray, so the
 // visible surface faces -y. The depth semi-axis (along y) is not observable from one view:
-// it is taken as the smaller lateral semi-axis, and the centre lies that far behind the
-// front surface (2% depth percentile). The lateral semi-axes are the extents of the box's
+// it is estimated from the visible surface's depth spread (curved_depth_factor), at most
+// the smaller lateral semi-axis, and the centre lies that far behind the front surface
+// (2% depth percentile). The lateral semi-axes are the extents of the box's
 // inscribed ellipse back-projected at the centre depth (the box is the silhouette; the
-// depth samples come from the shrunk box). Empty when too few depth points survive.
+// depth samples come from the shrunk box). A flat visible surface gives a slab instead
+// (see SingleViewInitOptions::flat_ratio). Empty when too few depth points survive.
 std::optional<SingleViewInitResult> InitializeEllipsoidFromDepth(
     const cv::Mat& depth, const Box& box, const PinholeCamera& camera, const Rigid3& world_from_cam,
     const std::optional<Eigen::Vector3d>& world_up = std::nullopt, const SingleViewInitOptions& options = {});

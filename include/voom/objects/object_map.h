@@ -43,6 +43,7 @@ struct ObjectObservation {
   double score = 0;
   Ellipse ellipse;  // M2 contour ellipse, undistorted
   Box box;          // undistorted
+  bool truncated = false;  // cut by the image border: not used in the refinement
 
   Ellipse Observed(ObservationModel model) const {
     return model == ObservationModel::kM1 ? Ellipse::InscribedInBox(box) : ellipse;
@@ -52,6 +53,10 @@ struct ObjectObservation {
 struct Object {
   int64_t id = -1;
   Ellipsoid ellipsoid;
+  // The single-view RGB-D initialisation: the refinement's priors pull towards it, so the
+  // directions the ellipses do not observe (depth along similar viewing rays) keep the
+  // depth-based estimate instead of drifting over repeated refinements.
+  Ellipsoid prior;
   std::vector<ObjectObservation> observations;  // at most one per keyframe
   std::set<int64_t> map_point_ids;
   int64_t last_seen_keyframe_count = 0;         // ObjectMap keyframe counter at the last observation

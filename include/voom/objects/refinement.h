@@ -30,7 +30,10 @@ struct RefinementOptions {
   // like 1 px of W2): keep the problem well posed with a short baseline (e.g. pure
   // rotation, where depth and size are not separable) and are negligible otherwise.
   double center_prior_px_per_m = 10.0;  // residual = weight * |c - c0| (m)
-  double log_axes_prior_px = 1.0;       // residual = weight * |log a - log a0|
+  // residual = weight * |log a - log a0|: a 2x error in one semi-axis costs ~2 px of W2.
+  // Measured on `voom synth --preset easy` (DA4 + M2) with the prior anchored at the
+  // depth initialisation: mean 3D IoU 0.58 (weight 1), 0.59 (3).
+  double log_axes_prior_px = 3.0;
   double min_axis = 0.005, max_axis = 10.0;  // metres, bounds of the semi-axes
   int min_observations = 3;        // fewer: not refined
 };
@@ -44,7 +47,8 @@ struct RefinementSummary {
 
 // Refines `ellipsoid` in place (left unchanged when not refined). Observations where the
 // starting ellipsoid is not visible (behind / too close / not an ellipse) are skipped.
+// The centre and axes priors pull towards `prior` when given, else towards the start.
 RefinementSummary RefineEllipsoid(const std::vector<RefinementObservation>& observations, Ellipsoid* ellipsoid,
-                                  const RefinementOptions& options = {});
+                                  const RefinementOptions& options = {}, const Ellipsoid* prior = nullptr);
 
 }  // namespace voom
