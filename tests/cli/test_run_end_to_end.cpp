@@ -93,10 +93,31 @@ TEST(RunEndToEnd, SyntheticEasyIsAccurateAndOutputsAreConsistent) {
   const auto objects = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out +
                             "/trajectory.txt --no-rpe --objects-gt " + seq + "/objects_gt.json --objects " + out +
                             "/objects.json");
-  // 90 frames give few keyframes per object: measured 5.6 cm here, 2.7 cm on the full
-  // 300-frame easy sequence (issue target 5 cm).
-  EXPECT_GE(objects["objects"]["matched"].get<int>(), 6);
-  EXPECT_LT(objects["objects"]["mean_center_error"].get<double>(), 0.08);
+  // 90 frames give few keyframes per object: measured 11 of 12 matched, 3.2 cm here.
+  EXPECT_GE(objects["objects"]["matched"].get<int>(), 9);
+  EXPECT_LT(objects["objects"]["mean_center_error"].get<double>(), 0.05);
+}
+
+TEST(RunEndToEnd, SyntheticEasyObjectMapMeetsTheTargets) {
+  // The object targets on the full 300-frame easy preset with its default detection
+  // noise, DA4 + M2 (the defaults): count within 10% of the ground truth, mean centre
+  // error <= 5 cm, mean 3D IoU >= 0.5. Measured: 11 of 12, 0.5 cm, 0.63.
+  const std::string seq = TempDir("easy300");
+  ASSERT_EQ(RunVoom("synth --out " + seq + " --preset easy").exit_code, 0);
+  const std::string out = TempDir("out");
+  const auto r = RunVoom("run --sequence " + seq + " --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto eval = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out +
+                         "/trajectory.txt --no-rpe --objects-gt " + seq + "/objects_gt.json --objects " + out +
+                         "/objects.json");
+  const auto& o = eval["objects"];
+  const int gt = o["gt_count"].get<int>(), est = o["est_count"].get<int>();
+  EXPECT_EQ(gt, 12);
+  EXPECT_LE(std::abs(est - gt), 0.1 * gt) << est << " objects for " << gt;
+  EXPECT_GE(o["matched"].get<int>(), gt - 1);
+  EXPECT_LE(o["mean_center_error"].get<double>(), 0.05);
+  EXPECT_GE(o["mean_iou"].get<double>(), 0.5);
+  EXPECT_LT(eval["ate"]["rmse"].get<double>(), 0.005);
 }
 
 TEST(RunEndToEnd, DefaultThreadedRunsEqualTheSequentialRun) {
