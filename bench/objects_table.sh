@@ -3,7 +3,10 @@
 # objects found by each data association (DA1..DA4) and observation model (M1, M2)
 # against the ground truth of a synthetic sequence with class flips and misses.
 #
-#   bench/objects_table.sh [SEQUENCE_DIR]   (default: generates `voom synth --preset hard`)
+#   bench/objects_table.sh [SEQUENCE_DIR]   (default: generates `voom synth --preset hard`
+#                                            with class flips 0.2, misses 0.15)
+#   FLIP_RUN=N: the generated sequence's wrong categories persist N frames per object
+#   (a detector's lasting confusion); default 1, independent per detection.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VOOM="${VOOM:-$ROOT/build/voom}"
@@ -12,7 +15,8 @@ SEQ="${1:-}"
 [[ -x "$VOOM" ]] || { echo "bench: $VOOM not built"; exit 1; }
 if [[ -z "$SEQ" ]]; then
   SEQ="$OUT/synth_hard"
-  "$VOOM" synth --out "$SEQ" --preset hard --class-flip 0.2 --miss-rate 0.15 >/dev/null 2>&1
+  "$VOOM" synth --out "$SEQ" --preset hard --class-flip 0.2 --class-flip-run "${FLIP_RUN:-1}" --miss-rate 0.15 \
+    >/dev/null 2>&1
 fi
 for da in da1 da2 da3 da4; do
   for m in m1 m2; do

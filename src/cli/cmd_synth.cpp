@@ -18,6 +18,7 @@ struct SynthArgs {
   int width = 640, height = 480;
   int threads = 0;
   double box_jitter = 0, miss_rate = 0, false_positives = 0, class_flip = 0;
+  int class_flip_run = 1;
   double score_min = 0, score_max = 0, fp_score_min = 0, fp_score_max = 0;
   int min_pixels = 0;
   bool exact_depth = false, noisy_depth = false;
@@ -49,6 +50,9 @@ void AddSynthCommand(CLI::App& app, CommandAction& action) {
   auto* miss = sub->add_option("--miss-rate", args->miss_rate, "Probability of missing a visible object");
   auto* fp = sub->add_option("--false-positives", args->false_positives, "Mean false positives per frame");
   auto* flip = sub->add_option("--class-flip", args->class_flip, "Probability of a wrong category");
+  sub->add_option("--class-flip-run", args->class_flip_run,
+                  "Frames an object's wrong category persists (1: independent per detection)")
+      ->default_val(1);
   auto* smin = sub->add_option("--score-min", args->score_min, "Lowest score of a true detection");
   auto* smax = sub->add_option("--score-max", args->score_max, "Highest score of a true detection");
   auto* fmin = sub->add_option("--fp-score-min", args->fp_score_min, "Lowest false-positive score");
@@ -73,6 +77,7 @@ void AddSynthCommand(CLI::App& app, CommandAction& action) {
       if (miss->count()) options.detection.miss_rate = args->miss_rate;
       if (fp->count()) options.detection.false_positives = args->false_positives;
       if (flip->count()) options.detection.class_flip_rate = args->class_flip;
+      options.detection.class_flip_run = args->class_flip_run;
       if (smin->count()) options.detection.score_min = args->score_min;
       if (smax->count()) options.detection.score_max = args->score_max;
       if (fmin->count()) options.detection.fp_score_min = args->fp_score_min;

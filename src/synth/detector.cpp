@@ -66,6 +66,7 @@ void DetectionNoiseOptions::Check() const {
   CheckRange("miss rate", miss_rate, 0, 1);
   CheckRange("false positives per frame", false_positives, 0, 100);
   CheckRange("class flip rate", class_flip_rate, 0, 1);
+  CheckRange("class flip run (frames)", class_flip_run, 1, 1e6);
   CheckRange("score min", score_min, 0, 1);
   CheckRange("score max", score_max, score_min, 1);
   CheckRange("false-positive score min", fp_score_min, 0, 1);
@@ -156,7 +157,18 @@ std::vector<Detection> ApplyDetectionNoise(const std::vector<InstanceDetection>&
     const double score_draw = rng.Uniform();
     if (miss_draw < noise.miss_rate) continue;
     Detection d = inst.detection;
-    if (flip_draw < noise.class_flip_rate) {
+    bool flip = flip_draw < noise.class_flip_rate;
+    double pick = flip_pick;
+    if (noise.class_flip_run > 1) {
+      // Runs start at an object-dependent phase, so objects do not flip in step.
+      const uint64_t object = uint64_t(inst.object_id);
+      const uint64_t phase = HashCombine(seed, 0xc1a55, object) % uint64_t(noise.class_flip_run);
+      const uint64_t run = (uint64_t(frame_index) + phase) / uint64_t(noise.class_flip_run);
+      Rng run_rng(HashCombine(seed, HashCombine(0xf11b, object), run));
+      flip = run_rng.Uniform() < noise.class_flip_rate;
+      pick = run_rng.Uniform();
+    }
+    if (flip) {
       std::vector<int> others;
       for (int c : flip_categories)
         if (c != d.category_id && std::find(others.begin(), others.end(), c) == others.end())
@@ -165,7 +177,7 @@ std::vector<Detection> ApplyDetectionNoise(const std::vector<InstanceDetection>&
         for (int c = 0; c < kNumCocoCategories; ++c)
           if (c != d.category_id) others.push_back(c);
       }
-      d.category_id = others[std::min(others.size() - 1, size_t(flip_pick * others.size()))];
+      d.category_id = others[std::min(others.size() - 1, size_t(pick * others.size()))];
     }
     if (noise.box_jitter_px > 0) {
       const double old_w = d.BoxWidth(), old_h = d.BoxHeight();

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <vector>
 
+#include "voom/core/error.h"
 #include "voom/synth/detector.h"
 
 namespace voom::synth {
@@ -101,6 +102,36 @@ TEST(SynthDetectionNoise, RatesMatchOverManyFrames) {
   EXPECT_NEAR(kept / n, 0.8, 0.02);
   EXPECT_NEAR(flipped / double(kept), 0.3, 0.02);
   EXPECT_NEAR(false_pos / double(frames), 1.5, 0.1);
+}
+
+TEST(SynthDetectionNoise, FlipRunsPersistPerObject) {
+  DetectionNoiseOptions noise;
+  noise.class_flip_rate = 0.3;
+  noise.class_flip_run = 20;
+  const auto truth = Truth();
+  std::vector<int> categories;
+  for (const auto& t : truth) categories.push_back(t.category);
+  const int frames = 2000;
+  std::vector<int> last(truth.size(), -1);
+  int changes = 0, flipped = 0, total = 0;
+  for (int f = 0; f < frames; ++f) {
+    const auto out = ApplyDetectionNoise(truth, noise, categories, 640, 480, 42, f);
+    ASSERT_EQ(out.size(), truth.size());
+    for (const Detection& d : out) {
+      const size_t index = size_t(std::lround((d.x1 - 50) / 40.0));
+      ASSERT_LT(index, truth.size());
+      if (last[index] >= 0 && last[index] != d.category_id) ++changes;
+      last[index] = d.category_id;
+      flipped += d.category_id != truth[index].category ? 1 : 0;
+      ++total;
+    }
+  }
+  // The rate is kept; the category changes at most at run boundaries (one per 20 frames).
+  EXPECT_NEAR(flipped / double(total), 0.3, 0.04);
+  EXPECT_LE(changes, int(truth.size()) * (frames / 20 + 1));
+  EXPECT_GT(changes, int(truth.size()) * frames / 20 / 4);  // but they do change
+  noise.class_flip_run = 0;
+  EXPECT_THROW(noise.Check(), ConfigError);
 }
 
 TEST(SynthDetectionNoise, JitterMovesBoxAndEllipseTogether) {

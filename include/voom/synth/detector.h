@@ -16,6 +16,10 @@ struct DetectionNoiseOptions {
   double miss_rate = 0.0;                          // probability of dropping a true detection
   double false_positives = 0.0;                    // mean number of false positives per frame (Poisson)
   double class_flip_rate = 0.0;                    // probability of reporting another category
+  // 1: each detection flips independently. N > 1: an object's flips come in runs of N
+  // frames (the flip and its wrong category drawn per object and run), like a detector
+  // that keeps calling a monitor a laptop while the view stays similar.
+  int class_flip_run = 1;
   double score_min = 0.5, score_max = 0.95;        // true detections, uniform
   double fp_score_min = 0.1, fp_score_max = 0.45;  // false positives, uniform
   int min_visible_pixels = 150;                    // instances with a smaller visible mask are not detected
