@@ -561,30 +561,36 @@ TEST(Ellipsoid, IouKnownValues) {
 // ---------------------------------------------------------------------------------------
 // Single-view initialisation from a ray-cast depth image.
 
-// Depth image of `object` in front of a fronto-parallel wall at `wall_depth` (camera z).
-cv::Mat RenderDepth(const Ellipsoid& object, const Rigid3& world_from_cam, const PinholeCamera& cam, double wall_depth) {
+// Depth image (camera z) of the first positive hit `hit(origin, direction)` of each pixel's
+// world ray (direction with unit camera z, so the ray parameter is the depth), and
+// `wall_depth` (a fronto-parallel wall) where the ray misses.
+template <class Hit>
+cv::Mat RenderHitDepth(const Rigid3& world_from_cam, const PinholeCamera& cam, double wall_depth, const Hit& hit) {
   cv::Mat depth(cam.height, cam.width, CV_32F);
-  const Eigen::Matrix3d r_ow = object.rotation.conjugate().toRotationMatrix();
   const Eigen::Vector3d eye = world_from_cam.translation();
   const Eigen::Matrix3d r_wc = world_from_cam.RotationMatrix();
   for (int v = 0; v < cam.height; ++v) {
     for (int u = 0; u < cam.width; ++u) {
       const Eigen::Vector2d ideal = cam.Undistort({double(u), double(v)});
       const Eigen::Vector3d ray_cam((ideal.x() - cam.cx) / cam.fx, (ideal.y() - cam.cy) / cam.fy, 1.0);
-      // Unit-sphere frame of the object: |o + t d| = 1.
-      const Eigen::Vector3d o = (r_ow * (eye - object.center)).cwiseQuotient(object.axes);
-      const Eigen::Vector3d d = (r_ow * (r_wc * ray_cam)).cwiseQuotient(object.axes);
-      const double qa = d.squaredNorm(), qb = 2 * o.dot(d), qc = o.squaredNorm() - 1;
-      const double disc = qb * qb - 4 * qa * qc;
-      double z = wall_depth;
-      if (disc >= 0) {
-        const double t = (-qb - std::sqrt(disc)) / (2 * qa);
-        if (t > 0) z = t;  // ray_cam has unit z, so t is the depth
-      }
-      depth.at<float>(v, u) = float(z);
+      const double t = hit(eye, Eigen::Vector3d(r_wc * ray_cam));
+      depth.at<float>(v, u) = float(t > 0 && std::isfinite(t) ? t : wall_depth);
     }
   }
   return depth;
+}
+
+// Depth image of `object` in front of a fronto-parallel wall at `wall_depth`.
+cv::Mat RenderDepth(const Ellipsoid& object, const Rigid3& world_from_cam, const PinholeCamera& cam, double wall_depth) {
+  const Eigen::Matrix3d r_ow = object.rotation.conjugate().toRotationMatrix();
+  return RenderHitDepth(world_from_cam, cam, wall_depth, [&](const Eigen::Vector3d& origin, const Eigen::Vector3d& dir) {
+    // Unit-sphere frame of the object: |o + t d| = 1.
+    const Eigen::Vector3d o = (r_ow * (origin - object.center)).cwiseQuotient(object.axes);
+    const Eigen::Vector3d d = (r_ow * dir).cwiseQuotient(object.axes);
+    const double qa = d.squaredNorm(), qb = 2 * o.dot(d), qc = o.squaredNorm() - 1;
+    const double disc = qb * qb - 4 * qa * qc;
+    return disc >= 0 ? (-qb - std::sqrt(disc)) / (2 * qa) : -1.0;
+  });
 }
 
 TEST(SingleViewInit, RecoversRayCastEllipsoid) {
@@ -640,30 +646,22 @@ TEST(SingleViewInit, RecoversRayCastEllipsoid) {
 // Depth image of a box (centre, rotation, half sizes) in front of a fronto-parallel wall.
 cv::Mat RenderBoxDepth(const Ellipsoid& box, const Rigid3& world_from_cam, const PinholeCamera& cam,
                        double wall_depth) {
-  cv::Mat depth(cam.height, cam.width, CV_32F);
   const Eigen::Matrix3d r_ow = box.rotation.conjugate().toRotationMatrix();
-  const Eigen::Vector3d eye = world_from_cam.translation();
-  const Eigen::Matrix3d r_wc = world_from_cam.RotationMatrix();
-  for (int v = 0; v < cam.height; ++v) {
-    for (int u = 0; u < cam.width; ++u) {
-      const Eigen::Vector2d ideal = cam.Undistort({double(u), double(v)});
-      const Eigen::Vector3d ray_cam((ideal.x() - cam.cx) / cam.fx, (ideal.y() - cam.cy) / cam.fy, 1.0);
-      const Eigen::Vector3d o = r_ow * (eye - box.center), d = r_ow * (r_wc * ray_cam);
-      double t_near = -1e300, t_far = 1e300;  // slab test
-      for (int k = 0; k < 3; ++k) {
-        if (std::abs(d(k)) < 1e-12) {
-          if (std::abs(o(k)) > box.axes(k)) t_near = 1e300;
-          continue;
-        }
-        double t1 = (-box.axes(k) - o(k)) / d(k), t2 = (box.axes(k) - o(k)) / d(k);
-        if (t1 > t2) std::swap(t1, t2);
-        t_near = std::max(t_near, t1);
-        t_far = std::min(t_far, t2);
+  return RenderHitDepth(world_from_cam, cam, wall_depth, [&](const Eigen::Vector3d& origin, const Eigen::Vector3d& dir) {
+    const Eigen::Vector3d o = r_ow * (origin - box.center), d = r_ow * dir;
+    double t_near = -1e300, t_far = 1e300;  // slab test
+    for (int k = 0; k < 3; ++k) {
+      if (std::abs(d(k)) < 1e-12) {
+        if (std::abs(o(k)) > box.axes(k)) return -1.0;
+        continue;
       }
-      depth.at<float>(v, u) = float(t_near <= t_far && t_near > 0 ? t_near : wall_depth);
+      double t1 = (-box.axes(k) - o(k)) / d(k), t2 = (box.axes(k) - o(k)) / d(k);
+      if (t1 > t2) std::swap(t1, t2);
+      t_near = std::max(t_near, t1);
+      t_far = std::min(t_far, t2);
     }
-  }
-  return depth;
+    return t_near <= t_far ? t_near : -1.0;
+  });
 }
 
 TEST(SingleViewInit, FlatSurfacesGiveSlabs) {
