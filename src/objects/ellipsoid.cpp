@@ -405,29 +405,32 @@ std::optional<SingleViewInitResult> InitializeEllipsoidFromDepth(const cv::Mat& 
   return result;
 }
 
-double EllipsoidIoU(const Ellipsoid& e1, const Ellipsoid& e2, int lattice) {
-  if (!e1.IsFinite() || !e2.IsFinite()) return 0.0;
+double EllipsoidInsideFraction(const Ellipsoid& inner, const Ellipsoid& outer, int lattice) {
+  if (!inner.IsFinite() || !outer.IsFinite()) return 0.0;
   lattice = std::max(4, lattice);
-  // Intersection volume estimated as V_i * (fraction of a lattice inside e_i that lies
-  // inside e_j), averaged over both directions for symmetry.
-  auto inside_fraction = [&](const Ellipsoid& from, const Ellipsoid& other) {
-    const Eigen::Matrix3d r = from.rotation.normalized().toRotationMatrix();
-    int inside = 0, total = 0;
-    for (int i = 0; i < lattice; ++i) {
-      for (int j = 0; j < lattice; ++j) {
-        for (int k = 0; k < lattice; ++k) {
-          const Eigen::Vector3d unit(2.0 * (i + 0.5) / lattice - 1.0, 2.0 * (j + 0.5) / lattice - 1.0,
-                                     2.0 * (k + 0.5) / lattice - 1.0);
-          if (unit.squaredNorm() > 1.0) continue;
-          ++total;
-          if (other.Contains(from.center + r * unit.cwiseProduct(from.axes))) ++inside;
-        }
+  const Eigen::Matrix3d r = inner.rotation.normalized().toRotationMatrix();
+  int inside = 0, total = 0;
+  for (int i = 0; i < lattice; ++i) {
+    for (int j = 0; j < lattice; ++j) {
+      for (int k = 0; k < lattice; ++k) {
+        const Eigen::Vector3d unit(2.0 * (i + 0.5) / lattice - 1.0, 2.0 * (j + 0.5) / lattice - 1.0,
+                                   2.0 * (k + 0.5) / lattice - 1.0);
+        if (unit.squaredNorm() > 1.0) continue;
+        ++total;
+        if (outer.Contains(inner.center + r * unit.cwiseProduct(inner.axes))) ++inside;
       }
     }
-    return total > 0 ? double(inside) / total : 0.0;
-  };
+  }
+  return total > 0 ? double(inside) / total : 0.0;
+}
+
+double EllipsoidIoU(const Ellipsoid& e1, const Ellipsoid& e2, int lattice) {
+  if (!e1.IsFinite() || !e2.IsFinite()) return 0.0;
+  // Intersection volume estimated as V_i * (fraction of a lattice inside e_i that lies
+  // inside e_j), averaged over both directions for symmetry.
   const double v1 = e1.Volume(), v2 = e2.Volume();
-  const double inter = 0.5 * (v1 * inside_fraction(e1, e2) + v2 * inside_fraction(e2, e1));
+  const double inter =
+      0.5 * (v1 * EllipsoidInsideFraction(e1, e2, lattice) + v2 * EllipsoidInsideFraction(e2, e1, lattice));
   const double uni = v1 + v2 - inter;
   return uni > 0 ? std::clamp(inter / uni, 0.0, 1.0) : 0.0;
 }

@@ -135,8 +135,12 @@ bool ObjectMap::Mergeable(const Object& a, const Object& b) const {
   const bool a_in_b = b.ellipsoid.Contains(a.ellipsoid.center);
   const bool b_in_a = a.ellipsoid.Contains(b.ellipsoid.center);
   if (a_in_b && b_in_a) return true;
-  if (!a_in_b && !b_in_a) return false;
-  return EllipsoidIoU(a.ellipsoid, b.ellipsoid) >= options_.merge_iou;
+  if ((a_in_b || b_in_a) && EllipsoidIoU(a.ellipsoid, b.ellipsoid) >= options_.merge_iou) return true;
+  const bool a_smaller = a.ellipsoid.Volume() < b.ellipsoid.Volume();
+  const Ellipsoid& small = a_smaller ? a.ellipsoid : b.ellipsoid;
+  Ellipsoid large = a_smaller ? b.ellipsoid : a.ellipsoid;
+  large.axes *= options_.merge_fragment_inflation;
+  return large.Contains(small.center) && EllipsoidInsideFraction(small, large) >= options_.merge_fragment_inside;
 }
 
 void ObjectMap::MergeInto(Object& a, Object& b, KeyframeObjectsResult* result) {

@@ -547,6 +547,25 @@ TEST(Ellipsoid, MeshIsClosedWithOutwardWinding) {
   }
 }
 
+TEST(Ellipsoid, InsideFractionKnownValues) {
+  Ellipsoid big, small;
+  big.axes = Eigen::Vector3d(1.0, 1.0, 1.0);
+  small.axes = Eigen::Vector3d(0.1, 0.2, 0.1);
+  EXPECT_NEAR(EllipsoidInsideFraction(small, big, 20), 1.0, 1e-9);
+  // Concentric spheres of radius 1 and 0.5: an eighth of the larger lies in the smaller.
+  Ellipsoid half;
+  half.axes = Eigen::Vector3d(0.5, 0.5, 0.5);
+  EXPECT_NEAR(EllipsoidInsideFraction(big, half, 24), 0.125, 0.01);
+  // A sphere cut through its centre by a huge sphere's surface: about half inside.
+  Ellipsoid huge;
+  huge.axes = Eigen::Vector3d(100.0, 100.0, 100.0);
+  Ellipsoid on_surface = half;
+  on_surface.center = Eigen::Vector3d(100.0, 0, 0);
+  EXPECT_NEAR(EllipsoidInsideFraction(on_surface, huge, 24), 0.5, 0.03);
+  small.center = Eigen::Vector3d(3, 0, 0);
+  EXPECT_EQ(EllipsoidInsideFraction(small, big), 0.0);
+}
+
 TEST(Ellipsoid, IouKnownValues) {
   Ellipsoid a;
   a.axes = Eigen::Vector3d(0.2, 0.2, 0.2);

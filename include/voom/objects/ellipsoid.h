@@ -171,5 +171,7 @@ std::vector<Eigen::Vector3d> SampleObjectDepthPoints(const cv::Mat& depth, const
 // 3D IoU estimated on a fixed lattice (lattice^3 cells over each ellipsoid's box):
 // deterministic, a few percent accuracy with the default lattice.
 double EllipsoidIoU(const Ellipsoid& e1, const Ellipsoid& e2, int lattice = 12);
+// Fraction of `inner`'s volume that lies inside `outer` (same lattice estimate).
+double EllipsoidInsideFraction(const Ellipsoid& inner, const Ellipsoid& outer, int lattice = 12);
 
 }  // namespace voom

@@ -108,6 +108,11 @@ struct ObjectMapOptions {
   double min_depth = 0.1;                    // objects closer than this are not visible
   double attach_inflation = 1.2;             // map points within 1.2x the ellipsoid attach
   double merge_iou = 0.2;                    // 3D IoU for merging (with one centre inside the other)
+  // A fragment also merges: the smaller object's centre and at least merge_fragment_inside
+  // of its volume inside the larger one grown by merge_fragment_inflation (thin slabs,
+  // such as a laptop, do not contain the centre of a fragment sitting on them).
+  double merge_fragment_inflation = 1.3;
+  double merge_fragment_inside = 0.5;
   bool refine_on_keyframe = true;            // refine objects observed in each new keyframe
 
   // From the config keys (Objects.association / Objects.observation parsed; ConfigError).
@@ -135,7 +140,8 @@ class ObjectMap {
   // there is no usable depth), for each unmatched detection with >= min_points_new_object
   // map points inside its box; attaches the keyframe's map points lying inside the
   // (inflated) ellipsoids observed here; refines those objects; merges duplicates (one
-  // centre inside the other ellipsoid and 3D IoU >= merge_iou, or both centres inside);
+  // centre inside the other ellipsoid and 3D IoU >= merge_iou, or both centres inside, or
+  // a fragment mostly inside the other, see merge_fragment_inside);
   // culls objects seen in <= cull_min_keyframes keyframes once cull_after_keyframes
   // keyframes have passed since their last observation.
   KeyframeObjectsResult AddKeyframe(const KeyframeObjectsInput& input);
