@@ -111,8 +111,8 @@ struct ObjectMapOptions {
   // A fragment also merges: the smaller object's centre and at least merge_fragment_inside
   // of its volume inside the larger one grown by merge_fragment_inflation (thin slabs,
   // such as a laptop, do not contain the centre of a fragment sitting on them).
-  double merge_fragment_inflation = 1.3;
-  double merge_fragment_inside = 0.5;
+  double merge_fragment_inflation = 1.15;
+  double merge_fragment_inside = 0.6;
   bool refine_on_keyframe = true;            // refine objects observed in each new keyframe
 
   // From the config keys (Objects.association / Objects.observation parsed; ConfigError).
