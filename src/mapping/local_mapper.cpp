@@ -223,17 +223,8 @@ void LocalMapper::CreateNewPoints(KeyFrame* keyframe) {
       auto consistent = [&](const Rigid3& cam_from_world, const FrameFeatures& f, int index) {
         const Eigen::Vector3d pc = cam_from_world * x_world;
         if (pc.z() <= 0) return false;
-        const cv::KeyPoint& kp = f.keypoints_undistorted[size_t(index)];
-        const double sigma2 = f.scales.level_sigma2[size_t(kp.octave)];
         const Eigen::Vector2d uv = pinhole_.ProjectUndistorted(pc);
-        const double u = uv.x(), v = uv.y();
-        double e2 = (u - kp.pt.x) * (u - kp.pt.x) + (v - kp.pt.y) * (v - kp.pt.y);
-        if (f.HasDepth(size_t(index))) {
-          const double ur_error = intrinsics_.disparity_weight * (u - config_.bf / pc.z() - f.u_right[size_t(index)]);
-          e2 += ur_error * ur_error;
-          return e2 <= config_.tracking.chi2_stereo * sigma2;
-        }
-        return e2 <= config_.tracking.chi2_mono * sigma2;
+        return WithinChi2(f, size_t(index), uv.x(), uv.y(), uv.x() - config_.bf / pc.z());
       };
       if (!consistent(cam1_from_world, f1, i1) || !consistent(cam2_from_world, f2, i2)) continue;
       const double d1 = (x_world - center1).norm(), d2 = (x_world - center2).norm();
@@ -263,6 +254,18 @@ void LocalMapper::CreateNewPoints(KeyFrame* keyframe) {
   }
 }
 
+template <typename T>
+bool LocalMapper::WithinChi2(const FrameFeatures& f, size_t index, T u, T v, T u_right) const {
+  const cv::KeyPoint& kp = f.keypoints_undistorted[index];
+  const double sigma2 = f.scales.level_sigma2[size_t(kp.octave)];
+  const T du = u - T(kp.pt.x), dv = v - T(kp.pt.y);
+  double e2 = du * du + dv * dv;
+  if (!f.HasDepth(index)) return e2 <= config_.tracking.chi2_mono * sigma2;
+  const double ur_error = intrinsics_.disparity_weight * (u_right - T(f.u_right[index]));
+  e2 += ur_error * ur_error;
+  return e2 <= config_.tracking.chi2_stereo * sigma2;
+}
+
 int LocalMapper::Fuse(KeyFrame* keyframe, const std::vector<MapPoint*>& points, float radius) {
   const FrameFeatures& f = keyframe->features;
   const Rigid3 cam_from_world = keyframe->cam_from_world;
@@ -288,15 +291,7 @@ int LocalMapper::Fuse(KeyFrame* keyframe, const std::vector<MapPoint*>& points, 
     for (int idx : window) {
       const cv::KeyPoint& kp = f.keypoints_undistorted[size_t(idx)];
       if (kp.octave < level - 1 || kp.octave > level) continue;
-      const double sigma2 = f.scales.level_sigma2[size_t(kp.octave)];
-      double e2 = (u - kp.pt.x) * (u - kp.pt.x) + (v - kp.pt.y) * (v - kp.pt.y);
-      double threshold = config_.tracking.chi2_mono;
-      if (f.HasDepth(size_t(idx))) {
-        const double ur_error = intrinsics_.disparity_weight * (ur - f.u_right[size_t(idx)]);
-        e2 += ur_error * ur_error;
-        threshold = config_.tracking.chi2_stereo;
-      }
-      if (e2 > threshold * sigma2) continue;
+      if (!WithinChi2(f, size_t(idx), u, v, ur)) continue;
       const int d = HammingDistance(p->descriptor, f.descriptors[size_t(idx)]);
       if (d < best_distance) {
         best_distance = d;
@@ -436,9 +431,12 @@ void LocalMapper::LocalBundleAdjustment(KeyFrame* keyframe) {
   }
   for (size_t k = 0; k < local.size(); ++k) {
     if (!local[k]->bad && !ba_keyframes[k].fixed) {
-      const Eigen::Vector3d c = ba_keyframes[k].cam_from_world.Inverse().translation();
-      spdlog::debug("BA of keyframe {}: keyframe {} (frame {}) moved {:.1f} mm to {:.4f} {:.4f} {:.4f}", keyframe->id,
-                    local[k]->id, local[k]->frame_id, 1e3 * (c - local[k]->CameraCenter()).norm(), c.x(), c.y(), c.z());
+      if (spdlog::should_log(spdlog::level::debug)) {
+        const Eigen::Vector3d c = ba_keyframes[k].cam_from_world.Inverse().translation();
+        spdlog::debug("BA of keyframe {}: keyframe {} (frame {}) moved {:.1f} mm to {:.4f} {:.4f} {:.4f}",
+                      keyframe->id, local[k]->id, local[k]->frame_id, 1e3 * (c - local[k]->CameraCenter()).norm(),
+                      c.x(), c.y(), c.z());
+      }
       local[k]->cam_from_world = ba_keyframes[k].cam_from_world;
     }
   }

@@ -197,22 +197,26 @@ namespace {
 
 // The slab of a flat visible surface (see SingleViewInitOptions::flat_ratio), or nothing
 // when the surface is curved or tilted between horizontal and upright.
+// Principal axes of the points: eigen-decomposition of their covariance (ascending
+// eigenvalues, variances in m^2); their mean in *mean.
+Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> PrincipalAxes(const std::vector<Eigen::Vector3d>& points,
+                                                            Eigen::Vector3d* mean) {
+  *mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) *mean += p;
+  *mean /= double(points.size());
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) covariance += (p - *mean) * (p - *mean).transpose();
+  covariance /= double(points.size());
+  return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance);
+}
+
 std::optional<Ellipsoid> FlatSurfaceEllipsoid(const std::vector<Eigen::Vector3d>& all_points_cam,
                                               const Rigid3& world_from_cam, const Eigen::Vector3d& up_cam,
                                               const SingleViewInitOptions& options) {
-  auto principal = [](const std::vector<Eigen::Vector3d>& points, Eigen::Vector3d* mean) {
-    *mean = Eigen::Vector3d::Zero();
-    for (const auto& p : points) *mean += p;
-    *mean /= double(points.size());
-    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    for (const auto& p : points) covariance += (p - *mean) * (p - *mean).transpose();
-    covariance /= double(points.size());
-    return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance);
-  };
   // The dominant plane: a first fit, then the points near it (a box seen from above also
   // shows a strip of its front side), refitted.
   Eigen::Vector3d mean;
-  const auto first = principal(all_points_cam, &mean);
+  const auto first = PrincipalAxes(all_points_cam, &mean);
   if (first.info() != Eigen::Success) return std::nullopt;
   std::vector<Eigen::Vector3d> points_cam;
   for (const auto& p : all_points_cam) {
@@ -221,7 +225,7 @@ std::optional<Ellipsoid> FlatSurfaceEllipsoid(const std::vector<Eigen::Vector3d>
   if (points_cam.size() < std::max<size_t>(5, size_t(options.flat_min_inliers * all_points_cam.size()))) {
     return std::nullopt;
   }
-  const auto eigen = principal(points_cam, &mean);
+  const auto eigen = PrincipalAxes(points_cam, &mean);
   if (eigen.info() != Eigen::Success) return std::nullopt;
   const Eigen::Vector3d spread = eigen.eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
   if (!(spread(0) < options.flat_ratio * spread(1)) || !(spread(0) < options.flat_max_rms)) return std::nullopt;
@@ -281,11 +285,9 @@ std::optional<Ellipsoid> FlatSurfaceEllipsoid(const std::vector<Eigen::Vector3d>
 
 // Percentile range of the points along their smallest principal direction: the visible
 // cap's depth, unaffected by a tilt of the object about the vertical.
-double ThicknessSpread(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& mean, double lo,
-                       double hi) {
-  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-  for (const auto& p : points) covariance += (p - mean) * (p - mean).transpose();
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(covariance);
+double ThicknessSpread(const std::vector<Eigen::Vector3d>& points, double lo, double hi) {
+  Eigen::Vector3d mean;
+  const auto eigen = PrincipalAxes(points, &mean);
   if (eigen.info() != Eigen::Success) return 0.0;
   const Eigen::Vector3d normal = eigen.eigenvectors().col(0);
   std::vector<double> along;
@@ -340,7 +342,7 @@ std::optional<SingleViewInitResult> InitializeEllipsoidFromPoints(const std::vec
   const double x_lo = Quantile(px, lo), x_hi = Quantile(px, hi);
   const double z_lo = Quantile(pz, lo), z_hi = Quantile(pz, hi);
   const double front = Quantile(py, lo);
-  const double depth_spread = ThicknessSpread(points_cam, mean, lo, hi);
+  const double depth_spread = ThicknessSpread(points_cam, lo, hi);
   const double fraction = std::max(1e-3, options.percentile_axis_fraction);
   const double ax = std::max(options.min_axis, 0.5 * (x_hi - x_lo) / fraction);
   const double az = std::max(options.min_axis, 0.5 * (z_hi - z_lo) / fraction);

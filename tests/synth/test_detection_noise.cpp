@@ -35,6 +35,12 @@ std::vector<InstanceDetection> Truth() {
   return truth;
 }
 
+std::vector<int> CategoriesOf(const std::vector<InstanceDetection>& truth) {
+  std::vector<int> categories;
+  for (const auto& t : truth) categories.push_back(t.category);
+  return categories;
+}
+
 // Half-extents of an ellipse's bounding box: sqrt(a^2 cos^2 + b^2 sin^2), ...
 Eigen::Vector2d Extents(const Detection& d) {
   const double a = d.ellipse_w / 2, b = d.ellipse_h / 2, c = std::cos(d.ellipse_theta),
@@ -66,8 +72,7 @@ TEST(SynthDetectionNoise, RatesMatchOverManyFrames) {
   noise.fp_score_min = 0.1;
   noise.fp_score_max = 0.3;
   const auto truth = Truth();
-  std::vector<int> categories;
-  for (const auto& t : truth) categories.push_back(t.category);
+  const std::vector<int> categories = CategoriesOf(truth);
   int kept = 0, flipped = 0, false_pos = 0;
   const int frames = 2000;
   for (int f = 0; f < frames; ++f) {
@@ -109,8 +114,7 @@ TEST(SynthDetectionNoise, FlipRunsPersistPerObject) {
   noise.class_flip_rate = 0.3;
   noise.class_flip_run = 20;
   const auto truth = Truth();
-  std::vector<int> categories;
-  for (const auto& t : truth) categories.push_back(t.category);
+  const std::vector<int> categories = CategoriesOf(truth);
   const int frames = 2000;
   std::vector<int> last(truth.size(), -1);
   int changes = 0, flipped = 0, total = 0;

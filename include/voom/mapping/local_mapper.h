@@ -53,6 +53,11 @@ class LocalMapper : public KeyFrameSink {
   void FuseWithNeighbours(KeyFrame* keyframe);
   // Projects `points` into `keyframe` and merges them with its points (ORB-SLAM2 Fuse).
   int Fuse(KeyFrame* keyframe, const std::vector<MapPoint*>& points, float radius);
+  // Chi-square test of a projection (u, v, u_right) against keypoint `index` of `f`,
+  // stereo-style (u_right weighted as in BA) when the keypoint has depth. T is the
+  // caller's precision.
+  template <typename T>
+  bool WithinChi2(const FrameFeatures& f, size_t index, T u, T v, T u_right) const;
   void LocalBundleAdjustment(KeyFrame* keyframe);
   void CullKeyFrames(KeyFrame* keyframe);
   bool HasQueued() const;
