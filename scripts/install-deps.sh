@@ -10,7 +10,7 @@ PACKAGES=(
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri libgbm1
   nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libcereal-dev
-  python3 time
+  python3 time parallel
 )
 
 missing=()
