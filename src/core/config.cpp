@@ -203,6 +203,10 @@ void SystemConfig::Check() const {
   positive("Tracking.chi2Mono", tracking.chi2_mono);
   positive("Tracking.disparitySigma", tracking.disparity_sigma);
   positive("Tracking.chi2Stereo", tracking.chi2_stereo);
+  if (tracking.depth_edge_radius < 0 || tracking.depth_edge_radius > 16) bad("Tracking.depthEdgeRadius", "must be in [0, 16]");
+  if (!(tracking.depth_edge_tolerance >= 0 && tracking.depth_edge_tolerance <= 10))
+    bad("Tracking.depthEdgeTolerance", "must be in [0, 10] (0 = off)");
+  if (tracking.far_depth != 0 && tracking.far_depth != 1) bad("Tracking.farDepth", "must be 0 or 1");
   if (tracking.min_tracked_points < 3) bad("Tracking.minTracked", "must be at least 3");
   if (tracking.max_frames_between_keyframes < 0) bad("Tracking.maxFrames", "must be >= 0");
   if (mapping.ba_iterations_first < 0) bad("Mapping.baIterationsFirst", "must be >= 0");

@@ -118,9 +118,25 @@ FrameFeatureExtractor::FrameFeatureExtractor(const PinholeCamera& camera, const 
     : camera_(camera),
       bf_(static_cast<float>(config.bf)),
       close_depth_(static_cast<float>(config.CloseDepth())),
+      edge_radius_(config.tracking.depth_edge_radius),
+      edge_tolerance_(static_cast<float>(config.tracking.depth_edge_tolerance)),
+      use_far_depth_(config.tracking.far_depth != 0),
       orb_(config.orb) {
   const Eigen::Vector4d b = camera.UndistortedBounds();
   bounds_ = {static_cast<float>(b[0]), static_cast<float>(b[1]), static_cast<float>(b[2]), static_cast<float>(b[3])};
+}
+
+bool FrameFeatureExtractor::DepthAgreesAround(const cv::Mat& depth_m, int x, int y, float depth) const {
+  if (edge_tolerance_ <= 0) return true;
+  const float band = edge_tolerance_ * depth;
+  for (int yy = std::max(0, y - edge_radius_); yy <= std::min(depth_m.rows - 1, y + edge_radius_); ++yy) {
+    const float* row = depth_m.ptr<float>(yy);
+    for (int xx = std::max(0, x - edge_radius_); xx <= std::min(depth_m.cols - 1, x + edge_radius_); ++xx) {
+      const float q = row[xx];
+      if (!(q > 0) || std::abs(q - depth) > band) return false;  // hole or edge
+    }
+  }
+  return true;
 }
 
 FrameFeatures FrameFeatureExtractor::Extract(const cv::Mat& gray, const cv::Mat& depth_m) {
@@ -156,7 +172,9 @@ FrameFeatures FrameFeatureExtractor::Extract(const cv::Mat& gray, const cv::Mat&
       // the raw colour image, not to the undistorted one.
       const int x = std::clamp(cvRound(f.keypoints[i].pt.x), 0, depth_m.cols - 1);
       const int y = std::clamp(cvRound(f.keypoints[i].pt.y), 0, depth_m.rows - 1);
-      const float d = depth_m.at<float>(y, x);
+      float d = depth_m.at<float>(y, x);
+      if (std::isfinite(d) && d > 0 && !DepthAgreesAround(depth_m, x, y, d)) d = 0;
+      if (!use_far_depth_ && d > close_depth_) d = 0;
       if (std::isfinite(d) && d > 0) {
         f.depth[i] = d;
         f.u_right[i] = undistorted[i].x - bf_ / d;
@@ -185,7 +203,10 @@ FrameFeatures ExtractFrameFeatures(const cv::Mat& gray, const cv::Mat& depth_m, 
                     cache.config.th_depth == config.th_depth && cache.config.camera.fx == config.camera.fx &&
                     o.num_features == c.num_features && o.scale_factor == c.scale_factor &&
                     o.num_levels == c.num_levels && o.initial_fast_threshold == c.initial_fast_threshold &&
-                    o.min_fast_threshold == c.min_fast_threshold;
+                    o.min_fast_threshold == c.min_fast_threshold &&
+                    cache.config.tracking.depth_edge_radius == config.tracking.depth_edge_radius &&
+                    cache.config.tracking.depth_edge_tolerance == config.tracking.depth_edge_tolerance &&
+                    cache.config.tracking.far_depth == config.tracking.far_depth;
   if (!same) {
     cache.camera = camera;
     cache.config = config;

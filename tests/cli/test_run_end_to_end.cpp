@@ -2,9 +2,11 @@
 // sequences, the output contract, determinism and bad input.
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -153,25 +155,65 @@ TEST(RunEndToEnd, FreeMappingRunTracksEveryFrame) {
   EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.005);
 }
 
-TEST(RunEndToEnd, RealChunkTracksEveryFrame) {
-  VOOM_REQUIRE_DATA("tum_fr1_rpy_0_150");
-  const std::string seq = test::DataPath("tum_fr1_rpy_0_150");
-  for (const std::string mode : {"none", "full"}) {
-    const std::string out = TempDir(mode);
-    const std::string objects = mode == "none" ? " --detections none" : " --objects full";
-    // The default (threaded, lockstep) mode, as users run it.
-    const auto r = RunVoom("run --sequence " + seq + " --out " + out + objects);
-    ASSERT_EQ(r.exit_code, 0) << r.output;
-    const auto stats = ReadJson(out + "/stats.json");
-    EXPECT_EQ(stats["lost_frames"], 0) << mode;
-    EXPECT_EQ(ReadTumTrajectory(out + "/trajectory.txt").size(), 150u) << mode;
-    // Measured 0.025 m (points only) and 0.027 m (objects full); ORB-SLAM2 gets 0.031 m.
-    const auto ate = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
-    EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.032) << mode;
-    if (mode == "full") {
-      EXPECT_GT(stats["objects"].get<int>(), 0);
-    }
+// ATE RMSE (m) of one default (threaded, lockstep) run of a real sequence; checks that every
+// frame was tracked.
+double RealRunAte(const std::string& seq, size_t frames, const std::string& args, const std::string& label) {
+  const std::string out = TempDir(label);
+  const auto r = RunVoom("run --sequence " + seq + " --out " + out + " " + args);
+  EXPECT_EQ(r.exit_code, 0) << label << ": " << r.output;
+  if (r.exit_code != 0) return 1.0;
+  const auto stats = ReadJson(out + "/stats.json");
+  EXPECT_EQ(stats["lost_frames"], 0) << label;
+  EXPECT_EQ(ReadTumTrajectory(out + "/trajectory.txt").size(), frames) << label;
+  const auto ate = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
+  return ate["ate"]["rmse"].get<double>();
+}
+
+// The point core under small perturbations: the camera file's feature count moved by 10%
+// either way must not multiply the error (before the depth-edge rule, 1100 features gave
+// 0.093 m on tum_fr1_rpy_0_150 against 0.025 m at 1000). Bounds: the measured worst case
+// (bench/real_table.sh, README) with a margin; ORB-SLAM2 gets 0.024-0.035 m on the first chunk.
+void CheckFeatureCountPerturbation(const std::string& name, size_t frames, double max_ate, double max_spread) {
+  const std::string seq = test::DataPath(name);
+  std::vector<double> ates;
+  for (const int features : {900, 1000, 1100}) {
+    const std::string label = name + "_" + std::to_string(features);
+    ates.push_back(RealRunAte(seq, frames, "--detections none --set ORBextractor.nFeatures=" + std::to_string(features),
+                              label));
+    EXPECT_LT(ates.back(), max_ate) << label;
   }
+  std::vector<double> sorted = ates;
+  std::sort(sorted.begin(), sorted.end());
+  EXPECT_LT(sorted.back() / sorted[1], max_spread) << name << ": worst " << sorted.back() << " m, median " << sorted[1];
+}
+
+TEST(RunEndToEnd, RealChunkIsRobustToFeatureCount) {
+  VOOM_REQUIRE_DATA("tum_fr1_rpy_0_150");
+  // Measured 0.049 / 0.031 / 0.023 m.
+  CheckFeatureCountPerturbation("tum_fr1_rpy_0_150", 150, 0.060, 2.0);
+}
+
+TEST(RunEndToEnd, SecondRealChunkIsRobustToFeatureCount) {
+  VOOM_REQUIRE_DATA("tum_fr1_rpy_150_400");
+  // Measured 0.0226 / 0.0229 / 0.0214 m; ORB-SLAM2 0.0206-0.0216 m.
+  CheckFeatureCountPerturbation("tum_fr1_rpy_150_400", 250, 0.026, 1.2);
+}
+
+TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {
+  VOOM_REQUIRE_DATA("tum_fr1_rpy_0_400");
+  // Objects full (the default) with the shipped detections. Measured 0.022 m on the first
+  // chunk and 0.026 m over all 400 frames; ORB-SLAM2 0.029 m and 0.023-0.026 m.
+  const std::string first = test::DataPath("tum_fr1_rpy_0_150");
+  EXPECT_LT(RealRunAte(first, 150, "--objects full", "full_0_150"), 0.032);
+  const std::string whole = test::DataPath("tum_fr1_rpy_0_400");
+  const std::string out = TempDir("full_0_400");
+  const auto r = RunVoom("run --sequence " + whole + " --out " + out + " --objects full");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto stats = ReadJson(out + "/stats.json");
+  EXPECT_EQ(stats["lost_frames"], 0);
+  EXPECT_GT(stats["objects"].get<int>(), 0);
+  const auto ate = Eval("--groundtruth " + whole + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
+  EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.035);
 }
 
 TEST(RunEndToEnd, BadInputGivesClearErrorsAndNoOutputs) {

@@ -1,11 +1,13 @@
 #include "voom/features/frame_features.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "feature_test_util.h"
 #include "voom/core/error.h"
@@ -15,6 +17,17 @@ namespace voom {
 namespace {
 
 SystemConfig RealConfig() { return SystemConfig::Load(test::DataPath("tum_fr1_rpy_0_150") + "/camera.yaml"); }
+
+// The depth-edge rule written out independently: every pixel within `radius` valid and within
+// tolerance * d of the keypoint's depth d.
+bool DepthAgrees(const cv::Mat& depth, int x, int y, float d, int radius, double tolerance) {
+  for (int yy = std::max(0, y - radius); yy <= std::min(depth.rows - 1, y + radius); ++yy)
+    for (int xx = std::max(0, x - radius); xx <= std::min(depth.cols - 1, x + radius); ++xx) {
+      const float q = depth.at<float>(yy, xx);
+      if (!(q > 0) || std::abs(q - d) > tolerance * d) return false;
+    }
+  return true;
+}
 
 TEST(FrameFeatures, RealFrameDepthUndistortionAndBounds) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_0_150");
@@ -52,8 +65,9 @@ TEST(FrameFeatures, RealFrameDepthUndistortionAndBounds) {
     EXPECT_NEAR(back.x(), kp.pt.x, 1e-2);
     max_shift = std::max(max_shift, double(std::hypot(ku.pt.x - kp.pt.x, ku.pt.y - kp.pt.y)));
 
-    const float d = depth.at<float>(cvRound(kp.pt.y), cvRound(kp.pt.x));
-    if (d > 0) {
+    const int x = cvRound(kp.pt.x), y = cvRound(kp.pt.y);
+    const float d = depth.at<float>(y, x);
+    if (d > 0 && DepthAgrees(depth, x, y, d, config.tracking.depth_edge_radius, config.tracking.depth_edge_tolerance)) {
       ++with_depth;
       EXPECT_FLOAT_EQ(f.depth[i], d);
       EXPECT_NEAR(f.u_right[i], ku.pt.x - 40.0f / d, 1e-3);
@@ -71,11 +85,12 @@ TEST(FrameFeatures, RealFrameDepthUndistortionAndBounds) {
     const KeypointData data = f.ToKeypointData(i);
     EXPECT_EQ(data.u, ku.pt.x);
     EXPECT_EQ(data.octave, ku.octave);
-    EXPECT_EQ(data.depth, d > 0 ? d : -1.0f);
+    EXPECT_EQ(data.depth, f.HasDepth(i) ? d : -1.0f);
   }
   // fr1 has real distortion (corners move by several pixels) and mostly valid depth.
   EXPECT_GT(max_shift, 3.0);
-  EXPECT_GT(with_depth, static_cast<int>(f.size() * 6 / 10));
+  // Most keypoints keep their depth; the edge rule drops those at depth edges and holes.
+  EXPECT_GT(with_depth, static_cast<int>(f.size() * 5 / 10));
   EXPECT_GT(close, 100);
 
   // The whole per-frame front end as the tracker calls it (extraction, undistortion,
@@ -164,6 +179,70 @@ TEST(FrameFeatures, ToGrayHonoursChannelOrder) {
   EXPECT_EQ(ToGray(bgr, true).at<uchar>(0, 0), 76);    // read as red: 0.299 * 255
   const cv::Mat gray(2, 2, CV_8UC1, cv::Scalar(9));
   EXPECT_EQ(ToGray(gray, true).data, gray.data);
+}
+
+
+// A textured plane whose depth steps from 1 m to 2 m at column 320, with a hole: keypoints
+// whose (2r+1)^2 depth window crosses the step or the hole lose their depth, the others keep
+// it; tolerance 0 keeps every reading; Tracking.farDepth = 0 drops readings beyond ThDepth.
+TEST(FrameFeatures, DepthAtEdgesAndHolesIsNotUsed) {
+  SystemConfig config;
+  config.camera.fx = config.camera.fy = 500;
+  config.camera.cx = 320;
+  config.camera.cy = 240;
+  config.camera.width = 640;
+  config.camera.height = 480;
+  cv::Mat gray(480, 640, CV_8UC1);
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> value(0, 255);
+  cv::Mat small(60, 80, CV_8UC1);
+  for (int y = 0; y < small.rows; ++y)
+    for (int x = 0; x < small.cols; ++x) small.at<uint8_t>(y, x) = uint8_t(value(rng));
+  cv::resize(small, gray, gray.size(), 0, 0, cv::INTER_NEAREST);
+  cv::Mat depth(480, 640, CV_32FC1, cv::Scalar(1.0f));
+  depth.colRange(320, 640).setTo(2.0f);
+  depth(cv::Rect(100, 100, 40, 40)).setTo(0.0f);
+
+  const int radius = config.tracking.depth_edge_radius;
+  ASSERT_GT(config.tracking.depth_edge_tolerance, 0.0);
+  const FrameFeatures f = ExtractFrameFeatures(gray, depth, config.camera, config);
+  ASSERT_GT(f.size(), 300u);
+  int near_edge = 0, kept = 0;
+  for (size_t i = 0; i < f.size(); ++i) {
+    const int x = cvRound(f.keypoints[i].pt.x), y = cvRound(f.keypoints[i].pt.y);
+    const bool crosses_step = x - radius < 320 && x + radius >= 320;
+    const bool touches_hole = x + radius >= 100 && x - radius < 140 && y + radius >= 100 && y - radius < 140;
+    if (crosses_step || touches_hole) {
+      ++near_edge;
+      EXPECT_FALSE(f.HasDepth(i)) << "keypoint at " << x << "," << y;
+    } else {
+      ++kept;
+      ASSERT_TRUE(f.HasDepth(i)) << "keypoint at " << x << "," << y;
+      EXPECT_FLOAT_EQ(f.depth[i], x < 320 ? 1.0f : 2.0f);
+    }
+  }
+  EXPECT_GT(near_edge, 3);
+  EXPECT_GT(kept, 200);
+
+  SystemConfig off = config;
+  off.tracking.depth_edge_tolerance = 0;  // every valid reading, as ORB-SLAM2
+  const FrameFeatures all = ExtractFrameFeatures(gray, depth, off.camera, off);
+  for (size_t i = 0; i < all.size(); ++i) {
+    const float d = depth.at<float>(cvRound(all.keypoints[i].pt.y), cvRound(all.keypoints[i].pt.x));
+    EXPECT_EQ(all.HasDepth(i), d > 0);
+  }
+
+  SystemConfig near_only = config;
+  near_only.tracking.far_depth = 0;
+  near_only.th_depth = 1.5 * near_only.camera.fx / near_only.bf;  // close below 1.5 m
+  const FrameFeatures near = ExtractFrameFeatures(gray, depth, near_only.camera, near_only);
+  int near_with_depth = 0;
+  for (size_t i = 0; i < near.size(); ++i) {
+    if (!near.HasDepth(i)) continue;
+    ++near_with_depth;
+    EXPECT_FLOAT_EQ(near.depth[i], 1.0f);
+  }
+  EXPECT_GT(near_with_depth, 100);
 }
 
 }  // namespace

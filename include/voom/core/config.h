@@ -39,6 +39,20 @@ struct TrackingOptions {
   // Tracking.disparitySigma: sigma (px, pyramid level 0) of the virtual right coordinate
   // u - bf / z in the pose and BA residuals; 1 is ORB-SLAM2's stereo value.
   double disparity_sigma = 1.0;
+  // Depth at a keypoint is kept only when the depth image agrees with it within
+  // Tracking.depthEdgeTolerance (fraction of the depth) over the (2r+1)^2 pixels around it,
+  // r = Tracking.depthEdgeRadius, and has no hole there. At depth edges and holes the
+  // colour and depth images disagree by a pixel or more (registration, the depth frame's
+  // time offset during fast motion), so such a keypoint's depth may belong to the other
+  // side of the edge; it is used as a monocular observation instead. Tolerance 0 = off.
+  int depth_edge_radius = 2;
+  double depth_edge_tolerance = 0.05;
+  // Tracking.farDepth: 1 = use every depth reading (ORB-SLAM2's RGB-D tracking and BA);
+  // 0 = depth beyond the close threshold (ThDepth baselines) is not used: such keypoints are
+  // monocular observations. A structured-light sensor's far depth is noisy and warped; on the
+  // fr1_rpy chunks 0 halves the spread over feature-count perturbations but costs accuracy
+  // on synthetic data and on tum_fr1_rpy_150_400 (README, "Point core on real data").
+  int far_depth = 1;
 
   template <class V> void Visit(V&& v) {
     v("Tracking.matchThHigh", match_threshold_high, false);
@@ -50,6 +64,9 @@ struct TrackingOptions {
     v("Tracking.minTracked", min_tracked_points, false);
     v("Tracking.maxFrames", max_frames_between_keyframes, false);
     v("Tracking.disparitySigma", disparity_sigma, false);
+    v("Tracking.depthEdgeRadius", depth_edge_radius, false);
+    v("Tracking.depthEdgeTolerance", depth_edge_tolerance, false);
+    v("Tracking.farDepth", far_depth, false);
   }
 };
 

@@ -103,8 +103,15 @@ class FrameFeatureExtractor {
   const OrbExtractor& orb() const { return orb_; }
 
  private:
+  // True when every depth pixel within edge_radius_ of (x, y) is valid and within
+  // edge_tolerance_ * depth of `depth` (see TrackingOptions::depth_edge_tolerance).
+  bool DepthAgreesAround(const cv::Mat& depth_m, int x, int y, float depth) const;
+
   PinholeCamera camera_;
   float bf_, close_depth_;
+  int edge_radius_;
+  float edge_tolerance_;
+  bool use_far_depth_;
   ImageBounds bounds_;
   OrbExtractor orb_;
 };
