@@ -261,6 +261,9 @@ TEST(SystemConfig, InvalidValuesInTheFileAreRejectedByName) {
       {"Camera.RGB: 2\n", "Camera.RGB"},
       {"ORBextractor.scaleFactor: 1.0\n", "ORBextractor.scaleFactor"},
       {"ORBextractor.minThFAST: 30\n", "ORBextractor.minThFAST"},
+      {"Tracking.depthEdgeRadius: -1\n", "Tracking.depthEdgeRadius"},
+      {"Tracking.depthEdgeTolerance: -0.1\n", "Tracking.depthEdgeTolerance"},
+      {"Tracking.farDepth: 2\n", "Tracking.farDepth"},
   };
   for (const auto& [text, key] : extra) {
     WriteText(path, std::string(kMinimalCamera) + text);
