@@ -7,7 +7,6 @@
 #include <random>
 
 #include <gtest/gtest.h>
-#include <opencv2/imgproc.hpp>
 
 #include "feature_test_util.h"
 #include "voom/core/error.h"
@@ -15,6 +14,17 @@
 
 namespace voom {
 namespace {
+
+// An undistorted 640x480 camera (fx = fy = 500) with every other option at its default.
+SystemConfig PinholeConfig640x480() {
+  SystemConfig config;
+  config.camera.fx = config.camera.fy = 500;
+  config.camera.cx = 320;
+  config.camera.cy = 240;
+  config.camera.width = 640;
+  config.camera.height = 480;
+  return config;
+}
 
 SystemConfig RealConfig() { return SystemConfig::Load(test::DataPath("tum_fr1_rpy_0_150") + "/camera.yaml"); }
 
@@ -156,12 +166,7 @@ TEST(FrameFeatures, FeaturesInAreaEqualsBruteForce) {
 }
 
 TEST(FrameFeatures, RejectsMismatchedDepth) {
-  SystemConfig config;
-  config.camera.fx = config.camera.fy = 500;
-  config.camera.cx = 320;
-  config.camera.cy = 240;
-  config.camera.width = 640;
-  config.camera.height = 480;
+  const SystemConfig config = PinholeConfig640x480();
   FrameFeatureExtractor extractor(config.camera, config);
   const cv::Mat gray = test::SyntheticTexture(640, 480, 2);
   EXPECT_THROW(extractor.Extract(gray, cv::Mat(480, 640, CV_16UC1, cv::Scalar(0))), InputError);
@@ -181,24 +186,12 @@ TEST(FrameFeatures, ToGrayHonoursChannelOrder) {
   EXPECT_EQ(ToGray(gray, true).data, gray.data);
 }
 
-
 // A textured plane whose depth steps from 1 m to 2 m at column 320, with a hole: keypoints
 // whose (2r+1)^2 depth window crosses the step or the hole lose their depth, the others keep
 // it; tolerance 0 keeps every reading; Tracking.farDepth = 0 drops readings beyond ThDepth.
 TEST(FrameFeatures, DepthAtEdgesAndHolesIsNotUsed) {
-  SystemConfig config;
-  config.camera.fx = config.camera.fy = 500;
-  config.camera.cx = 320;
-  config.camera.cy = 240;
-  config.camera.width = 640;
-  config.camera.height = 480;
-  cv::Mat gray(480, 640, CV_8UC1);
-  std::mt19937 rng(7);
-  std::uniform_int_distribution<int> value(0, 255);
-  cv::Mat small(60, 80, CV_8UC1);
-  for (int y = 0; y < small.rows; ++y)
-    for (int x = 0; x < small.cols; ++x) small.at<uint8_t>(y, x) = uint8_t(value(rng));
-  cv::resize(small, gray, gray.size(), 0, 0, cv::INTER_NEAREST);
+  const SystemConfig config = PinholeConfig640x480();
+  const cv::Mat gray = test::SyntheticTexture(640, 480, 7);
   cv::Mat depth(480, 640, CV_32FC1, cv::Scalar(1.0f));
   depth.colRange(320, 640).setTo(2.0f);
   depth(cv::Rect(100, 100, 40, 40)).setTo(0.0f);
