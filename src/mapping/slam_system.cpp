@@ -1,5 +1,6 @@
 #include "voom/mapping/slam_system.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include "voom/map/map.h"
@@ -125,6 +126,17 @@ RunStats SlamSystem::Stats() const {
     s.map_points = impl_->map.NumPoints();
   }
   s.relocalised = impl_->tracker.num_relocalisations();
+  const GuidedMatchStats& guided = impl_->tracker.guided_stats();
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  for (double n : guided.per_frame) s.guided_matches += size_t(n);
+  s.guided_frames = guided.frames;
+  s.guided_inliers = guided.inliers;
+  s.guided_median_per_frame = median(guided.per_frame);
+  s.guided_median_age_keyframes = median(guided.age_keyframes);
   s.objects = impl_->objects ? impl_->objects->NumObjects() : 0;
   s.timing = impl_->timer.Summaries();
   return s;

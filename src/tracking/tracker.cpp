@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <set>
+#include <unordered_set>
 
 #include <opencv2/calib3d.hpp>
 #include <spdlog/spdlog.h>
@@ -315,6 +316,12 @@ bool Tracker::TrackReferenceKeyFrame(Frame& frame) {
 void Tracker::AddObjectGuidedMatches(Frame& frame) {
   if (!object_guide_) return;
   const auto sets = object_guide_->CandidatesFor(frame);
+  if (sets.empty()) return;
+  // A map point is matched to at most one keypoint of a frame: skip the points the motion
+  // model / reference keyframe search already matched, and those an earlier object took.
+  std::unordered_set<const MapPoint*> matched;
+  for (MapPoint* p : frame.points)
+    if (p) matched.insert(p);
   std::vector<Descriptor> query, train;
   for (const auto& set : sets) {
     std::vector<int> free_keypoints;
@@ -322,7 +329,9 @@ void Tracker::AddObjectGuidedMatches(Frame& frame) {
       if (!frame.points[size_t(i)]) free_keypoints.push_back(i);
     std::vector<MapPoint*> candidates;
     for (MapPoint* p : set.points)
-      if (p && !p->bad && p->last_frame_seen != frame.id) candidates.push_back(p);
+      // Points the previous frame matched are the frame-to-frame search's: objects reach
+      // further back.
+      if (p && !p->bad && !matched.count(p) && p->last_frame_seen < frame.id - 1) candidates.push_back(p);
     if (free_keypoints.empty() || candidates.empty()) continue;
     query.clear();
     train.clear();
@@ -352,10 +361,29 @@ void Tracker::AddObjectGuidedMatches(Frame& frame) {
       if (frame.features.HasDepth(size_t(free_keypoints[k])) &&
           std::abs(frame.features.depth[size_t(free_keypoints[k])] - pc.z()) > 0.1 * pc.z())
         continue;
+      if (!matched.insert(p).second) continue;  // two objects offered the same point
       frame.points[size_t(free_keypoints[k])] = p;
-      p->last_frame_seen = frame.id;
+      frame.guided[size_t(free_keypoints[k])] = true;
     }
   }
+}
+
+void Tracker::CountGuidedMatches(const Frame& frame) {
+  // Called after the first pose optimisation dropped its outliers: a guided match still
+  // present survived the chi-square test.
+  int offered = 0, kept = 0;
+  for (size_t i = 0; i < frame.guided.size(); ++i) {
+    if (!frame.guided[i]) continue;
+    ++offered;
+    MapPoint* p = frame.points[i];
+    if (!p) continue;
+    ++kept;
+    // Age: keyframes created since the point's first keyframe.
+    guided_stats_.age_keyframes.push_back(double(last_keyframe_->id - p->first_keyframe_id));
+  }
+  guided_stats_.frames += offered > 0 ? 1 : 0;
+  guided_stats_.per_frame.push_back(offered);
+  guided_stats_.inliers += kept;
 }
 
 bool Tracker::IsInFrustum(MapPoint* point, const Frame& frame, float min_view_cos) const {
@@ -476,6 +504,7 @@ int Tracker::SearchLocalPoints(Frame& frame) {
 }
 
 bool Tracker::TrackLocalMap(Frame& frame) {
+  CountGuidedMatches(frame);
   UpdateLocalMap(frame);
   SearchLocalPoints(frame);
   OptimizeFramePose(frame);

@@ -51,6 +51,10 @@ enum class TrackState { kNotInitialised, kOk, kRelocalised, kLost };
 struct RunStats {
   size_t frames = 0, tracked = 0, lost = 0, relocalised = 0;
   size_t keyframes = 0, map_points = 0, objects = 0;
+  // Object-guided matches (coarse-to-fine odometry): made, frames with any, median per
+  // tracked frame, survivors of the first pose optimisation and their median age in keyframes.
+  size_t guided_matches = 0, guided_frames = 0, guided_inliers = 0;
+  double guided_median_per_frame = 0, guided_median_age_keyframes = 0;
   std::map<std::string, StageTimer::Summary> timing;  // ms
 };
 

@@ -18,6 +18,7 @@ struct Frame {
   bool has_pose = false;
   std::vector<MapPoint*> points;  // per keypoint, nullptr = unmatched
   std::vector<bool> outliers;     // per keypoint, set by pose optimisation
+  std::vector<bool> guided;       // per keypoint, matched through an object (coarse-to-fine)
   KeyFrame* reference_keyframe = nullptr;
   cv::Mat color;  // BGR, kept for the keyframe it may become (point colours, objects)
   cv::Mat depth;  // metres
@@ -25,6 +26,7 @@ struct Frame {
   void ResetMatches() {
     points.assign(features.size(), nullptr);
     outliers.assign(features.size(), false);
+    guided.assign(features.size(), false);
   }
   int NumMatches() const {
     int n = 0;

@@ -39,6 +39,15 @@ class ObjectGuide {
 
 // One tracked frame, stored relative to its reference keyframe so that the final
 // trajectory follows the keyframes' optimised poses.
+// Object-guided matches over a run: how many were made per frame, how many survived the
+// first pose optimisation, and how old (in keyframes) the surviving points were.
+struct GuidedMatchStats {
+  std::vector<double> per_frame;      // matches offered through objects, every tracked frame
+  std::vector<double> age_keyframes;  // per surviving match
+  size_t frames = 0;                  // frames with at least one guided match
+  size_t inliers = 0;                 // guided matches that survived the first optimisation
+};
+
 struct TrackedFrameRecord {
   double timestamp = 0;
   KeyFrame* reference = nullptr;
@@ -70,6 +79,7 @@ class Tracker {
   std::vector<std::pair<double, Rigid3>> WorldFromCamTrajectory() const;
 
   size_t num_relocalisations() const { return num_relocalisations_; }
+  const GuidedMatchStats& guided_stats() const { return guided_stats_; }
 
  private:
   bool Initialise(Frame& frame);
@@ -78,6 +88,7 @@ class Tracker {
   bool Relocalise(Frame& frame);
   bool TrackLocalMap(Frame& frame);
   void AddObjectGuidedMatches(Frame& frame);
+  void CountGuidedMatches(const Frame& frame);
   void UpdateLocalMap(Frame& frame);
   int SearchLocalPoints(Frame& frame);
   // Optimises the frame pose from its matches, flags outliers. Returns inliers.
@@ -119,6 +130,7 @@ class Tracker {
   int matches_inliers_ = 0;
   bool just_relocalised_ = false;
   size_t num_relocalisations_ = 0;
+  GuidedMatchStats guided_stats_;
   std::vector<KeyFrame*> local_keyframes_;
   std::vector<MapPoint*> local_points_;
   std::vector<TrackedFrameRecord> records_;
