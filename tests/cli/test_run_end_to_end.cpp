@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -199,12 +201,59 @@ TEST(RunEndToEnd, SecondRealChunkIsRobustToFeatureCount) {
   CheckFeatureCountPerturbation("tum_fr1_rpy_150_400", 250, 0.026, 1.2);
 }
 
+// The map's two views of the point observations agree: every keypoint -> point link of a
+// keyframe is listed by the point, every observation of a point is the keyframe's link, and a
+// point is linked from at most one keypoint of a keyframe.
+void CheckObservationsAreConsistent(const MapData& map) {
+  std::map<int64_t, const KeyframeData*> keyframes;
+  for (const KeyframeData& kf : map.keyframes) keyframes[kf.id] = &kf;
+  std::map<int64_t, const MapPointData*> points;
+  for (const MapPointData& p : map.points) points[p.id] = &p;
+  size_t links = 0;
+  for (const KeyframeData& kf : map.keyframes) {
+    std::set<int64_t> seen;
+    for (size_t i = 0; i < kf.keypoint_point_ids.size(); ++i) {
+      const int64_t id = kf.keypoint_point_ids[i];
+      if (id < 0) continue;
+      ++links;
+      EXPECT_TRUE(seen.insert(id).second) << "point " << id << " twice in keyframe " << kf.id;
+      auto it = points.find(id);
+      ASSERT_NE(it, points.end()) << "keyframe " << kf.id << " links a point not in the map";
+      const auto& obs = it->second->observations;
+      EXPECT_TRUE(std::any_of(obs.begin(), obs.end(), [&](const PointObservationData& o) {
+        return o.keyframe_id == kf.id && o.keypoint_index == int32_t(i);
+      })) << "point " << id << " does not list keyframe " << kf.id << " keypoint " << i;
+    }
+  }
+  for (const MapPointData& p : map.points) {
+    for (const PointObservationData& o : p.observations) {
+      auto it = keyframes.find(o.keyframe_id);
+      ASSERT_NE(it, keyframes.end()) << "point " << p.id << " observed by a keyframe not in the map";
+      ASSERT_LT(size_t(o.keypoint_index), it->second->keypoint_point_ids.size());
+      EXPECT_EQ(it->second->keypoint_point_ids[size_t(o.keypoint_index)], p.id);
+    }
+  }
+  EXPECT_GT(links, 1000u);
+}
+
 TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_0_400");
   // Objects full (the default) with the shipped detections. Measured 0.022 m on the first
   // chunk and 0.026 m over all 400 frames; ORB-SLAM2 0.029 m and 0.023-0.026 m.
   const std::string first = test::DataPath("tum_fr1_rpy_0_150");
-  EXPECT_LT(RealRunAte(first, 150, "--objects full", "full_0_150"), 0.032);
+  const std::string first_out = TempDir("full_0_150");
+  const auto first_run = RunVoom("run --sequence " + first + " --out " + first_out + " --objects full");
+  ASSERT_EQ(first_run.exit_code, 0) << first_run.output;
+  const auto first_ate =
+      Eval("--groundtruth " + first + "/groundtruth.txt --estimate " + first_out + "/trajectory.txt --no-rpe");
+  EXPECT_LT(first_ate["ate"]["rmse"].get<double>(), 0.032);
+  // Guided matches are made, most survive the first pose optimisation, and the map holds
+  // each point at most once per keyframe.
+  const auto guided = ReadJson(first_out + "/stats.json")["guided"];
+  EXPECT_GT(guided["matches"].get<int>(), 100);
+  EXPECT_GT(guided["inliers_after_first_optimisation"].get<int>(), guided["matches"].get<int>() / 2);
+  EXPECT_LE(guided["inliers_after_first_optimisation"].get<int>(), guided["matches"].get<int>());
+  CheckObservationsAreConsistent(LoadMapFile(first_out + "/map.voom"));
   const std::string whole = test::DataPath("tum_fr1_rpy_0_400");
   const std::string out = TempDir("full_0_400");
   const auto r = RunVoom("run --sequence " + whole + " --out " + out + " --objects full");
@@ -214,6 +263,7 @@ TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {
   EXPECT_GT(stats["objects"].get<int>(), 0);
   const auto ate = Eval("--groundtruth " + whole + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
   EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.035);
+  CheckObservationsAreConsistent(LoadMapFile(out + "/map.voom"));
 }
 
 TEST(RunEndToEnd, BadInputGivesClearErrorsAndNoOutputs) {
