@@ -475,7 +475,10 @@ void LocalMapper::CullKeyFrames(KeyFrame* keyframe) {
       }
       if (seen >= 3) ++redundant;
     }
-    if (considered > 0 && redundant > redundancy * considered) map_.EraseKeyFrame(kf);
+    if (considered > 0 && redundant > redundancy * considered) {
+      map_.EraseKeyFrame(kf);
+      if (on_keyframe_culled) on_keyframe_culled(kf);
+    }
   }
 }
 

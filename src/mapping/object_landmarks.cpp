@@ -1,6 +1,7 @@
 #include "voom/mapping/object_landmarks.h"
 
 #include <algorithm>
+#include <set>
 
 // Lock order: Map::mutex() before the object map's own lock, never the reverse.
 
@@ -92,6 +93,21 @@ std::vector<KeyFrame*> ObjectLandmarks::ObjectCovisibleKeyFrames(KeyFrame* keyfr
     out.push_back(map_.FindKeyFrame(kf_id));
   }
   return out;
+}
+
+void ObjectLandmarks::OnKeyFrameCulled(KeyFrame* keyframe) {
+  {
+    std::lock_guard<std::mutex> lock(pending_mutex_);
+    pending_.erase(keyframe->id);
+  }
+  keyframe->objects.clear();
+  const std::vector<int64_t> removed = objects_.RemoveKeyframe(keyframe->id);
+  if (removed.empty()) return;
+  const std::set<int64_t> gone(removed.begin(), removed.end());
+  for (KeyFrame* kf : map_.KeyFrames())
+    for (int64_t id : removed) kf->objects.erase(id);
+  for (MapPoint* p : map_.Points())
+    if (gone.count(p->object_id)) p->object_id = -1;
 }
 
 void ObjectLandmarks::ProcessKeyFrame(KeyFrame* keyframe) {

@@ -19,6 +19,7 @@ struct SlamSystem::Impl {
       objects = std::make_unique<ObjectLandmarks>(config, map);
       tracker.SetObjectGuide(objects.get());
       mapper.extra_ba_keyframes = [this](KeyFrame* kf) { return objects->ObjectCovisibleKeyFrames(kf); };
+      mapper.on_keyframe_culled = [this](KeyFrame* kf) { objects->OnKeyFrameCulled(kf); };
       mapper.after_bundle_adjustment = [this](KeyFrame* kf) {
         const auto start = std::chrono::steady_clock::now();
         objects->ProcessKeyFrame(kf);

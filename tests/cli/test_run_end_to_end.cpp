@@ -204,7 +204,7 @@ TEST(RunEndToEnd, SecondRealChunkIsRobustToFeatureCount) {
 // The map's two views of the point observations agree: every keypoint -> point link of a
 // keyframe is listed by the point, every observation of a point is the keyframe's link, and a
 // point is linked from at most one keypoint of a keyframe.
-void CheckObservationsAreConsistent(const MapData& map) {
+void CheckObservationsAreConsistent(const MapData& map, size_t min_links = 1000) {
   std::map<int64_t, const KeyframeData*> keyframes;
   for (const KeyframeData& kf : map.keyframes) keyframes[kf.id] = &kf;
   std::map<int64_t, const MapPointData*> points;
@@ -233,7 +233,40 @@ void CheckObservationsAreConsistent(const MapData& map) {
       EXPECT_EQ(it->second->keypoint_point_ids[size_t(o.keypoint_index)], p.id);
     }
   }
-  EXPECT_GT(links, 1000u);
+  EXPECT_GT(links, min_links);
+}
+
+// Objects are observed only from keyframes that are still in the map: a culled keyframe
+// leaves the object map with it (objects would otherwise be refined against its stale pose).
+void CheckObjectObservationsReferLiveKeyframes(const MapData& map) {
+  std::set<int64_t> keyframes;
+  for (const KeyframeData& kf : map.keyframes) keyframes.insert(kf.id);
+  size_t observations = 0;
+  for (const ObjectData& object : map.objects) {
+    for (const ObjectObservationData& o : object.observations) {
+      ++observations;
+      EXPECT_TRUE(keyframes.count(o.keyframe_id)) << "object " << object.id << " observed from culled keyframe "
+                                                  << o.keyframe_id;
+    }
+  }
+  EXPECT_GT(observations, 5u);
+}
+
+TEST(RunEndToEnd, CulledKeyframesLeaveTheObjectMap) {
+  // A low redundancy threshold makes local mapping cull keyframes (200 frames: 7 made, 4 kept).
+  const std::string seq = TempDir("culling_seq");
+  ASSERT_EQ(RunVoom("synth --out " + seq + " --preset easy --frames 200").exit_code, 0);
+  const std::string out = TempDir("culling");
+  const auto r = RunVoom("run --sequence " + seq + " --out " + out + " --sequential --set Mapping.keyframeRedundancy=0.2");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const MapData map = LoadMapFile(out + "/map.voom");
+  const int64_t made = std::max_element(map.keyframes.begin(), map.keyframes.end(), [](const auto& a, const auto& b) {
+                         return a.id < b.id;
+                       })->id + 1;
+  EXPECT_LT(int64_t(map.keyframes.size()), made) << "no keyframe was culled: the test checks nothing";
+  EXPECT_GT(map.objects.size(), 0u);
+  CheckObservationsAreConsistent(map, 200);
+  CheckObjectObservationsReferLiveKeyframes(map);
 }
 
 TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {
@@ -263,7 +296,9 @@ TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {
   EXPECT_GT(stats["objects"].get<int>(), 0);
   const auto ate = Eval("--groundtruth " + whole + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
   EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.035);
-  CheckObservationsAreConsistent(LoadMapFile(out + "/map.voom"));
+  const MapData map = LoadMapFile(out + "/map.voom");
+  CheckObservationsAreConsistent(map);
+  CheckObjectObservationsReferLiveKeyframes(map);
 }
 
 TEST(RunEndToEnd, BadInputGivesClearErrorsAndNoOutputs) {

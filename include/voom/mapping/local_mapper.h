@@ -41,6 +41,8 @@ class LocalMapper : public KeyFrameSink {
   // Hook (objects): called for every keyframe after local BA (or where it would run), with
   // the map unlocked.
   std::function<void(KeyFrame* keyframe)> after_bundle_adjustment;
+  // Hook (objects): called for a keyframe just culled, with the map locked.
+  std::function<void(KeyFrame* keyframe)> on_keyframe_culled;
 
   size_t num_bundle_adjustments() const { return num_ba_; }
 

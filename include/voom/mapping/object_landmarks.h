@@ -33,6 +33,9 @@ class ObjectLandmarks : public ObjectGuide {
   // Map unlocked: adds the keyframe's detections to the object map (after local BA, so the
   // observations use the optimised poses).
   void ProcessKeyFrame(KeyFrame* keyframe);
+  // A culled keyframe leaves the object map: its observations are dropped (objects left
+  // with none are removed), so no object is refined against its stale pose. Map locked.
+  void OnKeyFrameCulled(KeyFrame* keyframe);
   // Re-optimises every object against the final keyframe poses.
   void FinalRefine();
 
