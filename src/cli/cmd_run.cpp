@@ -58,6 +58,8 @@ void WriteStats(const std::string& path, const RunStats& stats, double wall_seco
                                   {"median_per_frame", stats.guided_median_per_frame},
                                   {"inliers_after_first_optimisation", stats.guided_inliers},
                                   {"median_age_keyframes", stats.guided_median_age_keyframes}}},
+                      {"local_map", {{"object_keyframes", stats.local_map_object_keyframes},
+                                     {"object_keyframes_median_per_frame", stats.local_map_object_keyframes_median}}},
                       {"objects_mode", objects_enabled ? config.objects.mode : std::string("none")},
                       {"association", config.objects.association},
                       {"observation", config.objects.observation},

@@ -138,6 +138,8 @@ RunStats SlamSystem::Stats() const {
   s.guided_inliers = guided.inliers;
   s.guided_median_per_frame = median(guided.per_frame);
   s.guided_median_age_keyframes = median(guided.age_keyframes);
+  for (double n : guided.local_map_keyframes) s.local_map_object_keyframes += size_t(n);
+  s.local_map_object_keyframes_median = median(guided.local_map_keyframes);
   s.objects = impl_->objects ? impl_->objects->NumObjects() : 0;
   s.timing = impl_->timer.Summaries();
   return s;

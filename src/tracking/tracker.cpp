@@ -19,6 +19,7 @@ constexpr float kFrameToFrameRadius = 7.0f;  // ORB-SLAM2 th for stereo/RGB-D
 constexpr float kLocalMapRadius = 3.0f;      // th for RGB-D local map search
 constexpr int kMinFrameToFrameMatches = 20;
 constexpr int kMinPoseMatches = 10;
+constexpr int kMaxObjectLocalKeyframes = 10;  // as many as one keyframe's best covisibles
 }  // namespace
 
 Tracker::Tracker(const SystemConfig& config, Map& map, StageTimer& timer)
@@ -314,9 +315,11 @@ bool Tracker::TrackReferenceKeyFrame(Frame& frame) {
 }
 
 void Tracker::AddObjectGuidedMatches(Frame& frame) {
+  object_points_.clear();
   if (!object_guide_) return;
   const auto sets = object_guide_->CandidatesFor(frame);
   if (sets.empty()) return;
+  for (const auto& set : sets) object_points_.insert(object_points_.end(), set.points.begin(), set.points.end());
   // A map point is matched to at most one keypoint of a frame: skip the points the motion
   // model / reference keyframe search already matched, and those an earlier object took.
   std::unordered_set<const MapPoint*> matched;
@@ -457,6 +460,26 @@ void Tracker::UpdateLocalMap(Frame& frame) {
       parent->track_reference_for_frame = frame.id;
     }
   }
+  // Coarse to fine (VOOM): keyframes that observe the map points of the objects associated in
+  // this frame join the local map, most shared points first; they may be long past, so their
+  // points are ones the frame-to-frame search cannot reach.
+  std::map<KeyFrame*, int, ById> object_votes;
+  for (MapPoint* p : object_points_) {
+    if (!p || p->bad) continue;
+    for (const auto& [kf, index] : p->observations)
+      if (!kf->bad && kf->track_reference_for_frame != frame.id) object_votes[kf]++;
+  }
+  std::vector<std::pair<int, KeyFrame*>> ranked;
+  for (const auto& [kf, n] : object_votes) ranked.emplace_back(-n, kf);
+  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  int through_objects = 0;
+  for (const auto& [negative_votes, kf] : ranked) {
+    if (through_objects >= kMaxObjectLocalKeyframes || local_keyframes_.size() >= 80) break;
+    local_keyframes_.push_back(kf);
+    kf->track_reference_for_frame = frame.id;
+    ++through_objects;
+  }
+  if (object_guide_) guided_stats_.local_map_keyframes.push_back(through_objects);
   if (best) {
     reference_keyframe_ = best;
     frame.reference_keyframe = best;

@@ -55,6 +55,9 @@ struct RunStats {
   // tracked frame, survivors of the first pose optimisation and their median age in keyframes.
   size_t guided_matches = 0, guided_frames = 0, guided_inliers = 0;
   double guided_median_per_frame = 0, guided_median_age_keyframes = 0;
+  // Keyframes that joined the tracker's local map through objects: total and median per frame.
+  size_t local_map_object_keyframes = 0;
+  double local_map_object_keyframes_median = 0;
   std::map<std::string, StageTimer::Summary> timing;  // ms
 };
 

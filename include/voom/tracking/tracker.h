@@ -44,6 +44,7 @@ class ObjectGuide {
 struct GuidedMatchStats {
   std::vector<double> per_frame;      // matches offered through objects, every tracked frame
   std::vector<double> age_keyframes;  // per surviving match
+  std::vector<double> local_map_keyframes;  // keyframes joining the local map through objects, per frame
   size_t frames = 0;                  // frames with at least one guided match
   size_t inliers = 0;                 // guided matches that survived the first optimisation
 };
@@ -133,6 +134,7 @@ class Tracker {
   GuidedMatchStats guided_stats_;
   std::vector<KeyFrame*> local_keyframes_;
   std::vector<MapPoint*> local_points_;
+  std::vector<MapPoint*> object_points_;  // points of the objects associated in the current frame
   std::vector<TrackedFrameRecord> records_;
 };
 
