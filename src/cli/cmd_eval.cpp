@@ -1,9 +1,17 @@
 // `voom eval`: trajectory accuracy (ATE / RPE with the TUM benchmark's semantics) and
 // object-map accuracy (3D IoU matching against ground-truth objects).
+#include <cmath>
 #include <cstdio>
-#include <optional>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <memory>
+#include <optional>
+#include <sstream>
 #include <string>
+#include <vector>
+
+#include <Eigen/SVD>
 
 #include <nlohmann/json.hpp>
 
@@ -27,10 +35,50 @@ struct EvalArgs {
   std::string rpe_delta = "1s";
   bool no_rpe = false;
   std::string objects_gt, objects;
+  std::string transform;   // 4x4 gt_from_est matrix for the objects
+  bool no_align = false;   // the objects already share the ground truth's frame
   double min_iou = 0.0;
   bool match_category = false;
   bool json = false;
 };
+
+// A 4x4 rigid or similarity transform gt_from_est, 16 numbers row by row (whitespace or
+// commas); the last row must be 0 0 0 1. The scale is the cube root of the 3x3 block's
+// determinant; the rotation is that block divided by it, re-orthonormalised.
+Sim3Alignment ReadTransformFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open the transform file");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (char& c : text)
+    if (c == ',' || c == '[' || c == ']' || c == ';') c = ' ';
+  std::istringstream numbers(text);
+  std::vector<double> values;
+  std::string word;
+  while (numbers >> word) {
+    char* end = nullptr;
+    const double v = std::strtod(word.c_str(), &end);
+    if (end == word.c_str() || *end != '\0' || !std::isfinite(v))
+      throw InputError(path + ": '" + word + "' is not a finite number (expected a 4x4 matrix)");
+    values.push_back(v);
+  }
+  if (values.size() != 16)
+    throw InputError(path + ": expected 16 numbers (a 4x4 matrix), got " + std::to_string(values.size()));
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m(r, c) = values[size_t(4 * r + c)];
+  if (m.row(3) != Eigen::RowVector4d(0, 0, 0, 1)) throw InputError(path + ": the last row must be 0 0 0 1");
+  const Eigen::Matrix3d block = m.topLeftCorner<3, 3>();
+  const double det = block.determinant();
+  if (!(det > 1e-12)) throw InputError(path + ": the 3x3 block is not a rotation times a positive scale");
+  Sim3Alignment a;
+  a.scale = std::cbrt(det);
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(block / a.scale, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  a.rotation = svd.matrixU() * svd.matrixV().transpose();
+  if ((a.rotation - block / a.scale).norm() > 1e-3)
+    throw InputError(path + ": the 3x3 block is not a rotation times a scale");
+  a.translation = m.topRightCorner<3, 1>();
+  return a;
+}
 
 int RunEval(const EvalArgs& args) {
   const bool trajectory = !args.groundtruth.empty() || !args.estimate.empty();
@@ -42,6 +90,13 @@ int RunEval(const EvalArgs& args) {
   if (objects && (args.objects_gt.empty() || args.objects.empty()))
     throw InputError("voom eval: --objects-gt and --objects go together");
   if (!(args.max_dt > 0)) throw InputError("voom eval: --max-dt must be positive");
+  if (!args.transform.empty() && args.no_align) throw InputError("voom eval: --transform and --no-align exclude each other");
+  if (objects && !trajectory && args.transform.empty() && !args.no_align)
+    throw InputError(
+        "voom eval: the estimated objects are in the estimate's own frame (its first camera) and the ground truth "
+        "in the world frame, so they cannot be compared as they are; add --groundtruth GT --estimate TRAJECTORY "
+        "(aligned by the trajectory), --transform FILE (a 4x4 gt_from_est matrix), or --no-align when both files "
+        "already share one frame");
   if (!(args.min_iou >= 0 && args.min_iou < 1)) throw InputError("voom eval: --min-iou must be in [0, 1)");
 
   nlohmann::json report = nlohmann::json::object();
@@ -88,15 +143,29 @@ int RunEval(const EvalArgs& args) {
     options.same_category = args.match_category;
     const auto gt = ReadObjectFile(args.objects_gt);
     auto est = ReadObjectFile(args.objects);
-    if (gt_from_est) {
-      for (ObjectRecord& o : est) {
-        o.center = gt_from_est->Apply(o.center);
-        o.axes *= gt_from_est->scale;
-        o.rotation = Eigen::Quaterniond(gt_from_est->rotation) * o.rotation;
-      }
-      report["objects_aligned_by_trajectory"] = true;
-      text += "objects aligned to the ground truth by the trajectory alignment\n";
+    std::string source = "trajectory";
+    if (!args.transform.empty()) {
+      gt_from_est = ReadTransformFile(args.transform);
+      source = "transform";
+    } else if (args.no_align) {
+      gt_from_est = Sim3Alignment();
+      source = "none";
     }
+    for (ObjectRecord& o : est) {
+      o.center = gt_from_est->Apply(o.center);
+      o.axes *= gt_from_est->scale;
+      o.rotation = Eigen::Quaterniond(gt_from_est->rotation) * o.rotation;
+    }
+    const Eigen::Quaterniond q(gt_from_est->rotation);
+    const Eigen::Vector3d& t = gt_from_est->translation;
+    report["objects_alignment"] = {{"source", source},
+                                   {"rotation", {q.x(), q.y(), q.z(), q.w()}},
+                                   {"translation", {t.x(), t.y(), t.z()}},
+                                   {"scale", gt_from_est->scale}};
+    if (!args.transform.empty()) report["objects_alignment"]["file"] = args.transform;
+    if (source == "trajectory") text += "objects aligned to the ground truth by the trajectory alignment\n";
+    if (source == "transform") text += "objects aligned to the ground truth by " + args.transform + "\n";
+    if (source == "none") text += "objects compared without alignment (--no-align)\n";
     const eval::ObjectEvalResult result = eval::EvaluateObjects(gt, est, options);
     report["objects"] = ObjectEvalToJson(result);
     text += FormatObjectEval(result);
@@ -130,6 +199,9 @@ void AddEvalCommand(CLI::App& app, CommandAction& action) {
   sub->add_flag("--no-rpe", args->no_rpe, "skip the relative pose error");
   sub->add_option("--objects-gt", args->objects_gt, "ground-truth objects (objects_gt.json)");
   sub->add_option("--objects", args->objects, "estimated objects (objects.json)");
+  sub->add_option("--transform", args->transform,
+                  "objects: 4x4 gt_from_est matrix file (16 numbers) instead of the trajectory alignment");
+  sub->add_flag("--no-align", args->no_align, "objects: compare as they are (both files in one frame)");
   sub->add_option("--min-iou", args->min_iou, "a match needs 3D IoU above this (0: any overlap)")
       ->capture_default_str();
   sub->add_flag("--match-category", args->match_category, "only match objects of the same category");

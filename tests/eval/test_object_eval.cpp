@@ -1,6 +1,7 @@
 // 3D IoU of ellipsoids against closed forms, optimal matching on hand-made cases, and the
 // `voom eval --objects` CLI.
 #include <cmath>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -303,11 +304,15 @@ TEST(ObjectEvalCli, JsonAndTextReport) {
   const HandMadeScene s;
   WriteObjectFile(dir + "/objects_gt.json", s.gt, false);
   WriteObjectFile(dir + "/objects.json", s.est, true);
-  const std::string files = "--objects-gt '" + dir + "/objects_gt.json' --objects '" + dir + "/objects.json'";
+  // The hand-made files share one frame.
+  const std::string files =
+      "--objects-gt '" + dir + "/objects_gt.json' --objects '" + dir + "/objects.json' --no-align";
   const auto r = test::RunVoom("eval " + files + " --json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json j = json::parse(r.output);
   EXPECT_FALSE(j.contains("ate"));
+  EXPECT_EQ(j.at("objects_alignment").at("source"), "none");
+  EXPECT_EQ(j.at("objects_alignment").at("scale").get<double>(), 1.0);
   const json& o = j.at("objects");
   EXPECT_EQ(o.at("gt_count").get<int>(), 3);
   EXPECT_EQ(o.at("est_count").get<int>(), 3);
@@ -329,11 +334,74 @@ TEST(ObjectEvalCli, JsonAndTextReport) {
   ASSERT_EQ(strict.exit_code, 0) << strict.output;
   EXPECT_EQ(json::parse(strict.output).at("objects").at("matched").get<int>(), 1);
 
-  const auto missing = test::RunVoom("eval --objects-gt '" + dir + "/nope.json' --objects '" + dir + "/objects.json'");
+  const auto missing =
+      test::RunVoom("eval --objects-gt '" + dir + "/nope.json' --objects '" + dir + "/objects.json' --no-align");
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_NE(missing.output.find("nope.json"), std::string::npos) << missing.output;
   const auto half = test::RunVoom("eval --objects '" + dir + "/objects.json'");
   EXPECT_NE(half.exit_code, 0);
+}
+
+// Without trajectories, --transform or --no-align the two object files live in different
+// frames: refused with the reason and the remedies, not reported as "0 matched".
+TEST(ObjectEvalCli, ObjectsWithoutAnAlignmentAreRefused) {
+  const std::string dir = test::TempDir("objects_noalign");
+  const HandMadeScene s;
+  WriteObjectFile(dir + "/objects_gt.json", s.gt, false);
+  WriteObjectFile(dir + "/objects.json", s.est, true);
+  const auto r = test::RunVoom("eval --objects-gt '" + dir + "/objects_gt.json' --objects '" + dir + "/objects.json'");
+  EXPECT_NE(r.exit_code, 0);
+  for (const std::string word : {"--groundtruth", "--estimate", "--transform", "--no-align", "frame"})
+    EXPECT_NE(r.output.find(word), std::string::npos) << word << " missing in: " << r.output;
+}
+
+// --transform FILE applies gt_from_est to the estimated objects: estimates moved by the
+// inverse of a known similarity come back onto the ground truth, and the report states it.
+TEST(ObjectEvalCli, TransformFileAlignsTheObjects) {
+  const std::string dir = test::TempDir("objects_transform");
+  const HandMadeScene s;
+  WriteObjectFile(dir + "/objects_gt.json", s.gt, false);
+  // gt_from_est: rotation of 90 degrees about z, scale 2, translation (1, 2, 3).
+  const Eigen::Matrix3d rotation = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const double scale = 2.0;
+  const Eigen::Vector3d translation(1, 2, 3);
+  std::vector<ObjectRecord> moved = s.est;
+  for (ObjectRecord& o : moved) {
+    o.center = rotation.transpose() * (o.center - translation) / scale;
+    o.axes /= scale;
+    o.rotation = Eigen::Quaterniond(rotation.transpose()) * o.rotation;
+  }
+  WriteObjectFile(dir + "/objects.json", moved, true);
+  {
+    std::ofstream t(dir + "/gt_from_est.txt");
+    for (int r = 0; r < 3; ++r)
+      t << scale * rotation(r, 0) << " " << scale * rotation(r, 1) << " " << scale * rotation(r, 2) << " "
+        << translation(r) << "\n";
+    t << "0 0 0 1\n";
+  }
+  const std::string files = "--objects-gt '" + dir + "/objects_gt.json' --objects '" + dir + "/objects.json'";
+  const auto aligned = test::RunVoom("eval " + files + " --transform '" + dir + "/gt_from_est.txt' --json");
+  ASSERT_EQ(aligned.exit_code, 0) << aligned.output;
+  const json j = json::parse(aligned.output);
+  EXPECT_EQ(j.at("objects_alignment").at("source"), "transform");
+  EXPECT_NEAR(j.at("objects_alignment").at("scale").get<double>(), 2.0, 1e-9);
+  EXPECT_NEAR(j.at("objects_alignment").at("translation")[2].get<double>(), 3.0, 1e-9);
+  // The same figures as the hand-made scene compared in one frame.
+  EXPECT_EQ(j.at("objects").at("matched").get<int>(), 2);
+  EXPECT_NEAR(j.at("objects").at("mean_center_error").get<double>(), 0.35, 1e-6);
+
+  const auto unaligned = test::RunVoom("eval " + files + " --no-align --json");
+  ASSERT_EQ(unaligned.exit_code, 0) << unaligned.output;
+  EXPECT_LT(json::parse(unaligned.output).at("objects").at("matched").get<int>(), 2);
+
+  {
+    std::ofstream t(dir + "/bad.txt");
+    t << "1 0 0 0\n0 1 0 0\n0 0 1 0\n";
+  }
+  const auto bad = test::RunVoom("eval " + files + " --transform '" + dir + "/bad.txt'");
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.output.find("bad.txt"), std::string::npos) << bad.output;
+  EXPECT_NE(bad.output.find("16 numbers"), std::string::npos) << bad.output;
 }
 
 }  // namespace
