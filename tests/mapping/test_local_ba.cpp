@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "support/test_support.h"
 #include "voom/core/timing.h"
 #include "voom/mapping/local_ba.h"
 
@@ -416,7 +417,7 @@ TEST(LocalBa, TimingTypicalWindow) {
               result.cpu_ms, result.time_ms, result.num_iterations, result.initial_rmse_px, result.final_rmse_px);
   const std::set<int> reported(result.outlier_observations.begin(), result.outlier_observations.end());
   EXPECT_LT(result.final_rmse_px, 1.02 * TruthRmse(window, reported));
-  EXPECT_LT(result.cpu_ms, 1000.0);  // generous: shared machine; read the printed figure
+  if (test::TimingAssertsEnabled()) EXPECT_LT(result.cpu_ms, 1000.0);  // generous: shared machine; read the printed figure
 }
 
 }  // namespace

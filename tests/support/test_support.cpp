@@ -60,4 +60,9 @@ CommandResult RunCommand(const std::string& command) {
 
 CommandResult RunVoom(const std::string& args) { return RunCommand("'" + VoomBinary() + "' " + args); }
 
+bool TimingAssertsEnabled() {
+  const char* v = std::getenv("VOOM_TIMING_ASSERTS");
+  return v != nullptr && std::string(v) == "1";
+}
+
 }  // namespace voom::test

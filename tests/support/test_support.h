@@ -26,6 +26,10 @@ struct CommandResult {
 CommandResult RunCommand(const std::string& command);
 // Runs `voom <args>`.
 CommandResult RunVoom(const std::string& args);
+// Wall-clock and CPU-time bounds are checked only with VOOM_TIMING_ASSERTS=1 (a benchmark
+// run on a quiet machine): on a shared machine they fail for reasons that are not the code's.
+// The timing tests always print their figures.
+bool TimingAssertsEnabled();
 
 }  // namespace voom::test
 
