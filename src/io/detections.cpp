@@ -58,6 +58,7 @@ Detection ParseDetection(const json& d, const std::string& where) {
 }  // namespace
 
 DetectionFile DetectionFile::Read(const std::string& path) {
+  if (std::filesystem::is_directory(path)) throw InputError(path + ": is a directory, not a detection file");
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open detection file");
   json root;

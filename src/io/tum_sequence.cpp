@@ -123,10 +123,26 @@ std::string TumSequence::GroundTruthPath() const { return (fs::path(dir_) / "gro
 cv::Mat TumSequence::LoadColor(size_t i) const { return ReadColorImage(RgbPath(i)); }
 cv::Mat TumSequence::LoadDepth(size_t i, double factor) const { return ReadDepthImage(DepthPath(i), factor); }
 
-cv::Mat ReadColorImage(const std::string& path) {
-  if (!fs::exists(path)) throw InputError(path + ": colour image not found");
-  cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
+namespace {
+// imread as it is, with every failure an InputError naming the file: a missing file, a
+// directory, and a header that OpenCV refuses (e.g. more pixels than its decoding limit)
+// or a corrupt body (cv::Exception inside the decoder).
+cv::Mat DecodeImage(const std::string& path, const std::string& what) {
+  if (!fs::exists(path)) throw InputError(path + ": " + what + " not found");
+  if (fs::is_directory(path)) throw InputError(path + ": is a directory, not a " + what);
+  cv::Mat image;
+  try {
+    image = cv::imread(path, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    throw InputError(path + ": " + what + " cannot be decoded (too large or corrupt: " + e.err + ")");
+  }
   if (image.empty()) throw InputError(path + ": not a readable image");
+  return image;
+}
+}  // namespace
+
+cv::Mat ReadColorImage(const std::string& path) {
+  cv::Mat image = DecodeImage(path, "colour image");
   if (image.depth() != CV_8U) throw InputError(path + ": colour image must be 8-bit");
   if (image.channels() == 1) {
     cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
@@ -139,9 +155,7 @@ cv::Mat ReadColorImage(const std::string& path) {
 }
 
 cv::Mat ReadDepthImage(const std::string& path, double depth_map_factor) {
-  if (!fs::exists(path)) throw InputError(path + ": depth image not found");
-  cv::Mat raw = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (raw.empty()) throw InputError(path + ": not a readable image");
+  cv::Mat raw = DecodeImage(path, "depth image");
   if (raw.type() != CV_16UC1) throw InputError(path + ": depth image must be 16-bit single channel");
   cv::Mat depth;
   raw.convertTo(depth, CV_32F, 1.0 / depth_map_factor);

@@ -167,6 +167,17 @@ TEST(DetectionFile, MalformedDetectionsNameFileAndEntry) {
   EXPECT_EQ(kept.frames()[2].detections[1].BoxArea(), 0.0);
 }
 
+TEST(DetectionFile, ADirectoryIsAClearError) {
+  const std::string dir = test::TempDir("detections_dir");
+  try {
+    DetectionFile::Read(dir);
+    ADD_FAILURE() << "a directory was read as a detection file";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(dir), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
+}
+
 TEST(DetectionFile, MalformedFilesNameTheFile) {
   const std::string dir = test::TempDir("det");
   const std::string path = dir + "/bad.json";

@@ -59,6 +59,58 @@ std::vector<std::pair<double, double>> AsValues(const std::vector<std::pair<size
 
 // ---- Real data ---------------------------------------------------------------------
 
+// CRC-32 of PNG chunks (ISO 3309), for a crafted but well-formed header.
+uint32_t PngCrc(const std::string& bytes) {
+  uint32_t crc = 0xffffffffu;
+  for (unsigned char c : bytes) {
+    crc ^= c;
+    for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xedb88320u & (0u - (crc & 1u)));
+  }
+  return crc ^ 0xffffffffu;
+}
+
+// A real 8x8 PNG whose IHDR (with a correct CRC) claims width x height pixels.
+std::string PngClaiming(const std::string& dir, uint32_t width, uint32_t height) {
+  const std::string path = dir + "/huge.png";
+  cv::imwrite(path, cv::Mat(8, 8, CV_8UC3, cv::Scalar(1, 2, 3)));
+  std::ifstream in(path, std::ios::binary);
+  std::string png((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto put32 = [&](size_t at, uint32_t v) {
+    for (int b = 0; b < 4; ++b) png[at + size_t(b)] = char((v >> (24 - 8 * b)) & 0xff);
+  };
+  put32(16, width);   // IHDR data starts at byte 16: width, height
+  put32(20, height);
+  put32(29, PngCrc(png.substr(12, 17)));  // CRC over "IHDR" and its 13 data bytes
+  std::ofstream(path, std::ios::binary) << png;
+  return path;
+}
+
+TEST(ImageFiles, BadImagesAreInputErrorsNamingTheFile) {
+  const std::string dir = test::TempDir("bad_images");
+  const std::string huge = PngClaiming(dir, 100000, 100000);
+  // The header is well formed: OpenCV itself refuses it with an exception (its pixel limit).
+  EXPECT_THROW(cv::imread(huge, cv::IMREAD_UNCHANGED), cv::Exception);
+  for (const bool colour : {true, false}) {
+    try {
+      if (colour) {
+        ReadColorImage(huge);
+      } else {
+        ReadDepthImage(huge, 5000.0);
+      }
+      ADD_FAILURE() << "a 100000 x 100000 header was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(huge), std::string::npos) << e.what();
+    }
+  }
+  std::filesystem::create_directories(dir + "/folder.png");
+  try {
+    ReadColorImage(dir + "/folder.png");
+    ADD_FAILURE() << "a directory was read as an image";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
+}
+
 TEST(TumSequence, OpensTheRealChunk) {
   VOOM_REQUIRE_DATA(kSeq);
   const std::string dir = test::DataPath(kSeq);
