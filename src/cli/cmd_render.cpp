@@ -2,17 +2,22 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <memory>
 #include <string>
 
 #include "cli/commands.h"
+#include "voom/core/error.h"
 #include "voom/core/timing.h"
+#include "voom/io/trajectory.h"
 #include "voom/map/map_data.h"
 #include "voom/viewer/snapshot.h"
 
 namespace voom::cli {
 
 namespace {
+
+namespace fs = std::filesystem;
 
 struct RenderArgs {
   std::string map_path;
@@ -62,6 +67,13 @@ int RunRender(const RenderArgs& args) {
   options.trajectory_path = args.trajectory;
   options.dense_path = args.dense;
   options.Check();
+  if (fs::is_directory(args.out_path))
+    throw InputError(args.out_path + ": is a directory; --out takes the PNG file to write (e.g. " +
+                     (fs::path(args.out_path) / "snapshot.png").string() + ")");
+  for (const std::string& trajectory : {args.groundtruth, args.trajectory}) {
+    if (!trajectory.empty() && ReadTumTrajectory(trajectory).empty())
+      throw InputError(trajectory + ": no poses in the trajectory file");
+  }
 
   const MapData map = LoadMapFile(args.map_path);
   const viewer::SnapshotResult result = viewer::RenderSnapshot(map, options, args.out_path);

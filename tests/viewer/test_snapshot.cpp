@@ -361,6 +361,19 @@ TEST(RenderCli, MissingOrCorruptMapGivesAClearError) {
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("bad.ply"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir + "/a.png"));
+
+  // An existing directory as --out is refused (it used to write DIR.png beside it).
+  fs::create_directories(dir + "/shots");
+  r = test::RunVoom("render --map " + map + " --out " + dir + "/shots");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("is a directory"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir + "/shots.png"));
+  // An empty ground-truth file is an error, not a snapshot without it.
+  std::ofstream(dir + "/empty_gt.txt") << "# timestamp tx ty tz qx qy qz qw\n";
+  r = test::RunVoom("render --map " + map + " --out " + dir + "/a.png --groundtruth " + dir + "/empty_gt.txt");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("empty_gt.txt"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir + "/a.png"));
 }
 
 }  // namespace
