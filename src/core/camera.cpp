@@ -109,8 +109,10 @@ void PinholeCamera::Check(const std::string& source) const {
   for (double d : {k1, k2, p1, p2, k3}) {
     if (!std::isfinite(d)) bad("Camera.k1/k2/p1/p2/k3", "must be finite");
   }
-  if (width <= 0) bad("Camera.width", "must be a positive integer");
-  if (height <= 0) bad("Camera.height", "must be a positive integer");
+  // 16384 px: larger than any RGB-D sensor, small enough that per-pixel loops and
+  // allocations over the image stay bounded.
+  if (width <= 0 || width > kMaxImageSide) bad("Camera.width", "must be an integer in [1, 16384]");
+  if (height <= 0 || height > kMaxImageSide) bad("Camera.height", "must be an integer in [1, 16384]");
 }
 
 }  // namespace voom

@@ -192,6 +192,15 @@ void SystemConfig::Check() const {
   if (orb.num_features < 50) bad("ORBextractor.nFeatures", "must be at least 50");
   if (!(orb.scale_factor > 1.0 && orb.scale_factor < 4.0)) bad("ORBextractor.scaleFactor", "must be in (1, 4)");
   if (orb.num_levels < 1 || orb.num_levels > 16) bad("ORBextractor.nLevels", "must be in [1, 16]");
+  if (orb.num_features > 100000) bad("ORBextractor.nFeatures", "must be at most 100000");
+  // The coarsest pyramid level must keep a few pixels (below one pixel the resize itself fails).
+  constexpr double kMinTopLevelSide = 16;
+  const double top_scale = std::pow(orb.scale_factor, orb.num_levels - 1);
+  if (std::min(camera.width, camera.height) / top_scale < kMinTopLevelSide)
+    bad("ORBextractor.nLevels", "with ORBextractor.scaleFactor " + std::to_string(orb.scale_factor) + " makes the top level " +
+                                    std::to_string(int(camera.width / top_scale)) + " x " +
+                                    std::to_string(int(camera.height / top_scale)) +
+                                    " px; it must be at least 16 px on each side (fewer levels or a smaller scale factor)");
   if (orb.initial_fast_threshold < 1 || orb.initial_fast_threshold > 255) bad("ORBextractor.iniThFAST", "must be in [1, 255]");
   if (orb.min_fast_threshold < 1 || orb.min_fast_threshold > orb.initial_fast_threshold)
     bad("ORBextractor.minThFAST", "must be in [1, iniThFAST]");

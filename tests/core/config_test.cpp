@@ -245,6 +245,8 @@ TEST(SystemConfig, InvalidValuesInTheFileAreRejectedByName) {
   const std::pair<std::string, std::string> cases[] = {
       {"Camera.fx: -517.0", "Camera.fx"},
       {"Camera.width: 0", "Camera.width"},
+      {"Camera.width: 2000000000", "Camera.width"},  // used to hang in the border loops
+      {"Camera.height: 20000", "Camera.height"},
   };
   for (const auto& [line, key] : cases) {
     WriteText(path, ReplaceLine(kMinimalCamera, key, line));
@@ -264,6 +266,10 @@ TEST(SystemConfig, InvalidValuesInTheFileAreRejectedByName) {
       {"Tracking.depthEdgeRadius: -1\n", "Tracking.depthEdgeRadius"},
       {"Tracking.depthEdgeTolerance: -0.1\n", "Tracking.depthEdgeTolerance"},
       {"Tracking.farDepth: 2\n", "Tracking.farDepth"},
+      // Each in range, together a sub-pixel top level (resize asserted).
+      {"ORBextractor.nLevels: 16\nORBextractor.scaleFactor: 2.0\n", "ORBextractor.nLevels"},
+      {"ORBextractor.scaleFactor: 3.0\n", "ORBextractor.nLevels"},
+      {"ORBextractor.nFeatures: 2000000000\n", "ORBextractor.nFeatures"},
   };
   for (const auto& [text, key] : extra) {
     WriteText(path, std::string(kMinimalCamera) + text);

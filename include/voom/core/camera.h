@@ -12,6 +12,9 @@
 
 namespace voom {
 
+// Largest image side accepted for a camera (pixels).
+constexpr int kMaxImageSide = 16384;
+
 struct PinholeCamera {
   double fx = 0, fy = 0, cx = 0, cy = 0;
   double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0;
