@@ -96,6 +96,22 @@ void ExportOptions::Check() const {
   if (ellipsoid_slices < 3 || ellipsoid_stacks < 2) {
     throw ConfigError("export options: ellipsoid meshes need >= 3 slices and >= 2 stacks");
   }
+  // Cell budgets: the number of cells along the longest ray bounds the work and memory of the
+  // grids (OctoMap leaves and TSDF voxels grow with its cube); 2048 cells is 2.4 mm over 5 m.
+  constexpr double kMaxCellsAlongRange = 2048;
+  if (octomap_max_range / octomap_resolution > kMaxCellsAlongRange) {
+    throw ConfigError("export option --octomap-resolution " + std::to_string(octomap_resolution) +
+                      " m gives more than 2048 cells over --octomap-max-range " + std::to_string(octomap_max_range) +
+                      " m; use a coarser resolution or a shorter range");
+  }
+  if (max_depth / tsdf_voxel > kMaxCellsAlongRange) {
+    throw ConfigError("export option --tsdf-voxel " + std::to_string(tsdf_voxel) + " m gives more than 2048 voxels over " +
+                      "--max-depth " + std::to_string(max_depth) + " m; use larger voxels or a smaller --max-depth");
+  }
+  if (ellipsoid_slices > 1024 || ellipsoid_stacks > 1024) {
+    throw ConfigError("export options: --ellipsoid-slices and --ellipsoid-stacks must be at most 1024 "
+                      "(a million triangles per object)");
+  }
 }
 
 std::string ResolveSequenceDir(const MapData& map, const std::string& override_dir) {

@@ -381,6 +381,27 @@ TEST(ExportOptionsTest, ProductsAndOptionsAreValidated) {
   options = ExportOptions();
   options.pixel_stride = 0;
   EXPECT_THROW(options.Check(), ConfigError);
+  // Cell budgets: grids that would run for minutes or exhaust memory are refused by name.
+  auto message = [](const ExportOptions& o) {
+    try {
+      o.Check();
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  options = ExportOptions();
+  options.octomap_resolution = 1e-3;
+  EXPECT_NE(message(options).find("--octomap-resolution"), std::string::npos);
+  options.octomap_max_range = 1.0;  // 1000 cells: within the budget
+  EXPECT_EQ(message(options), "");
+  options = ExportOptions();
+  options.tsdf_voxel = 1e-5;
+  options.tsdf_sdf_trunc = 1e-4;
+  EXPECT_NE(message(options).find("--tsdf-voxel"), std::string::npos);
+  options = ExportOptions();
+  options.ellipsoid_slices = options.ellipsoid_stacks = 100000;
+  EXPECT_NE(message(options).find("--ellipsoid-slices"), std::string::npos);
 }
 
 TEST(UndistortionLookupTest, MatchesTheCameraModel) {
