@@ -27,6 +27,7 @@ int RunExport(const ExportArgs& args) {
   const std::vector<ExportProduct> products = ParseExportProducts(args.what);
   args.options.Check();
   const MapData map = LoadMapFile(args.map_path);
+  map.camera.Check(args.map_path + " (the map's camera)");
   bool needs_images = false;
   for (ExportProduct p : products) {
     needs_images |= p == ExportProduct::kDense || p == ExportProduct::kOctomap || p == ExportProduct::kTsdf;

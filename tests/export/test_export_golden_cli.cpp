@@ -198,6 +198,17 @@ TEST_F(ExportCli, SequenceOverrideAndCleanErrors) {
   r = RunVoom("export --map " + root_ + "/map.voom --out " + root_ + "/out --voxel -1");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("--voxel"), std::string::npos) << r.output;
+
+  // A map whose camera is out of range (INT_MAX x INT_MAX overflowed in the depth back-projection):
+  // one message naming the map file and the key, nothing written.
+  MapData huge = map_;
+  huge.camera.width = huge.camera.height = 2147483647;
+  SaveMapFile(root_ + "/huge.voom", huge);
+  r = RunVoom("export --map " + root_ + "/huge.voom --out " + root_ + "/out3 --what sparse --quiet");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find(root_ + "/huge.voom"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("Camera.width"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(root_ + "/out3/sparse.ply"));
 }
 
 }  // namespace
