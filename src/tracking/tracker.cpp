@@ -56,6 +56,7 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
 
   auto track_start = std::chrono::steady_clock::now();
   created_keyframe_ = nullptr;
+  object_points_.clear();  // this frame's associations only (relocalisation makes none)
   just_relocalised_ = false;
   std::unique_lock<std::mutex> lock(map_.mutex());
   bool ok = false;
