@@ -28,7 +28,7 @@ LocalMapper::LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer
   if (!sequential_) thread_ = std::thread([this] { Loop(); });
 }
 
-LocalMapper::~LocalMapper() { Finish(); }
+LocalMapper::~LocalMapper() { StopThread(); }
 
 void LocalMapper::InsertKeyFrame(KeyFrame* keyframe) {
   if (sequential_) {
@@ -37,6 +37,7 @@ void LocalMapper::InsertKeyFrame(KeyFrame* keyframe) {
   }
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
+    RethrowThreadError();
     queue_.push_back(keyframe);
     abort_ba_ = true;
   }
@@ -50,7 +51,12 @@ bool LocalMapper::Idle() const {
 
 void LocalMapper::WaitUntilIdle() {
   std::unique_lock<std::mutex> lock(queue_mutex_);
-  idle_cv_.wait(lock, [this] { return queue_.empty() && !busy_; });
+  idle_cv_.wait(lock, [this] { return (queue_.empty() && !busy_) || thread_error_; });
+  RethrowThreadError();
+}
+
+void LocalMapper::RethrowThreadError() const {
+  if (thread_error_) std::rethrow_exception(thread_error_);
 }
 
 size_t LocalMapper::QueueSize() const {
@@ -65,6 +71,12 @@ bool LocalMapper::HasQueued() const {
 }
 
 void LocalMapper::Finish() {
+  StopThread();
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  RethrowThreadError();
+}
+
+void LocalMapper::StopThread() {
   if (!thread_.joinable()) return;
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
@@ -86,12 +98,24 @@ void LocalMapper::Loop() {
       busy_ = true;
       abort_ba_ = false;
     }
-    ProcessKeyFrame(keyframe);
+    std::exception_ptr error;
+    try {
+      ProcessKeyFrame(keyframe);
+    } catch (...) {
+      error = std::current_exception();
+    }
     {
       std::lock_guard<std::mutex> lock(queue_mutex_);
       busy_ = false;
+      if (error) {
+        // The thread's exception boundary: the error is kept for the tracking thread, which
+        // rethrows it at its next call (insert, wait, finish); nothing more is mapped.
+        thread_error_ = error;
+        queue_.clear();
+      }
     }
     idle_cv_.notify_all();
+    if (error) return;
   }
 }
 

@@ -41,7 +41,14 @@ struct SlamSystem::Impl {
 SlamSystem::SlamSystem(const SystemConfig& config, MappingMode mode, bool objects_enabled)
     : impl_(std::make_unique<Impl>(config, mode, objects_enabled)) {}
 
-SlamSystem::~SlamSystem() { Finish(); }
+SlamSystem::~SlamSystem() {
+  // A mapping-thread error was already given to the caller by Track() or Finish(); a
+  // destructor must not throw (it may run while that very error unwinds the stack).
+  try {
+    Finish();
+  } catch (...) {
+  }
+}
 
 TrackState SlamSystem::Track(RgbdInput input) {
   if (impl_->mode == MappingMode::kLockstep) {
@@ -51,7 +58,8 @@ TrackState SlamSystem::Track(RgbdInput input) {
   }
   if (impl_->objects) impl_->objects->SetFrameDetections(input.detections);
   const TrackingState state = impl_->tracker.Track(input.timestamp, input.color, input.depth, input.rgb_path,
-                                                   input.depth_path, std::move(input.features), input.extraction_ms);
+                                                   input.depth_path, std::move(input.features), input.extraction_ms,
+                                                   input.depth_timestamp);
   RunStats& s = impl_->stats;
   ++s.frames;
   switch (state) {
@@ -74,9 +82,9 @@ TrackState SlamSystem::Track(RgbdInput input) {
 
 void SlamSystem::Finish() {
   if (impl_->finished) return;
+  impl_->finished = true;  // also when the mapper rethrows its thread's error below
   impl_->mapper.Finish();
   if (impl_->objects) impl_->objects->FinalRefine();
-  impl_->finished = true;
 }
 
 std::vector<StampedPose> SlamSystem::FrameTrajectory() const {

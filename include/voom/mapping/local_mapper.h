@@ -10,6 +10,7 @@
 #include <functional>
 #include <list>
 #include <mutex>
+#include <exception>
 #include <thread>
 #include <vector>
 
@@ -32,7 +33,8 @@ class LocalMapper : public KeyFrameSink {
   void InterruptBundleAdjustment() override { abort_ba_ = true; }
   void WaitUntilIdle() override;
 
-  // Processes everything queued and stops the thread.
+  // Processes everything queued and stops the thread. An exception thrown while mapping in the
+  // thread is rethrown here, by WaitUntilIdle() and by the next InsertKeyFrame().
   void Finish();
 
   // Hook (objects): extra keyframes for the local BA of `keyframe`, called with the map
@@ -48,6 +50,8 @@ class LocalMapper : public KeyFrameSink {
 
  private:
   void Loop();
+  void StopThread();
+  void RethrowThreadError() const;  // with queue_mutex_ held
   void ProcessKeyFrame(KeyFrame* keyframe);
   void InsertIntoMap(KeyFrame* keyframe);
   void CullRecentPoints(KeyFrame* keyframe);
@@ -77,6 +81,7 @@ class LocalMapper : public KeyFrameSink {
   std::deque<KeyFrame*> queue_;
   bool busy_ = false;
   bool finish_requested_ = false;
+  std::exception_ptr thread_error_;  // first exception of the mapping thread
   std::atomic<bool> abort_ba_{false};
   std::list<MapPoint*> recent_points_;
   size_t num_ba_ = 0;
