@@ -31,6 +31,7 @@ FramePrefetcher::~FramePrefetcher() {
 RgbdInput FramePrefetcher::Read(size_t i) const {
   RgbdInput input;
   input.timestamp = sequence_.entry(i).rgb_time;
+  input.depth_timestamp = sequence_.entry(i).depth_time;
   input.color = sequence_.LoadColor(i);
   if (config_.rgb == 0) cv::cvtColor(input.color, input.color, cv::COLOR_RGB2BGR);
   input.depth = sequence_.LoadDepth(i, config_.depth_map_factor);

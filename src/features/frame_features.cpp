@@ -164,25 +164,64 @@ FrameFeatures FrameFeatureExtractor::Extract(const cv::Mat& gray, const cv::Mat&
   f.keypoints_undistorted = f.keypoints;
   for (size_t i = 0; i < n; ++i) f.keypoints_undistorted[i].pt = undistorted[i];
 
-  f.depth.assign(n, -1.0f);
-  f.u_right.assign(n, -1.0f);
-  if (!depth_m.empty()) {
-    for (size_t i = 0; i < n; ++i) {
-      // Nearest depth pixel of the distorted keypoint: the depth image is registered to
-      // the raw colour image, not to the undistorted one.
-      const int x = std::clamp(cvRound(f.keypoints[i].pt.x), 0, depth_m.cols - 1);
-      const int y = std::clamp(cvRound(f.keypoints[i].pt.y), 0, depth_m.rows - 1);
-      float d = depth_m.at<float>(y, x);
-      if (std::isfinite(d) && d > 0 && !DepthAgreesAround(depth_m, x, y, d)) d = 0;
-      if (!use_far_depth_ && d > close_depth_) d = 0;
-      if (std::isfinite(d) && d > 0) {
-        f.depth[i] = d;
-        f.u_right[i] = undistorted[i].x - bf_ / d;
-      }
-    }
-  }
+  AttachDepth(&f, depth_m, nullptr);
   f.grid = FeatureGrid(f.bounds, f.keypoints_undistorted);
   return f;
+}
+
+float FrameFeatureExtractor::DepthAt(const cv::Mat& depth_m, const Eigen::Vector2d& distorted_pixel) const {
+  // Outside the image (a compensated position may be): no reading.
+  if (!(distorted_pixel.x() > -0.5 && distorted_pixel.x() < depth_m.cols - 0.5 && distorted_pixel.y() > -0.5 &&
+        distorted_pixel.y() < depth_m.rows - 0.5)) {
+    return 0;
+  }
+  const int x = std::clamp(cvRound(float(distorted_pixel.x())), 0, depth_m.cols - 1);
+  const int y = std::clamp(cvRound(float(distorted_pixel.y())), 0, depth_m.rows - 1);
+  const float d = depth_m.at<float>(y, x);
+  if (!(std::isfinite(d) && d > 0) || !DepthAgreesAround(depth_m, x, y, d)) return 0;
+  return d;
+}
+
+void FrameFeatureExtractor::AttachDepth(FrameFeatures* f, const cv::Mat& depth_m, const Rigid3* depth_from_color) const {
+  const size_t n = f->keypoints.size();
+  f->depth.assign(n, -1.0f);
+  f->u_right.assign(n, -1.0f);
+  if (depth_m.empty()) return;
+  for (size_t i = 0; i < n; ++i) {
+    // The depth image is registered to the raw colour image, not to the undistorted one:
+    // look up the distorted keypoint (nearest pixel).
+    const cv::Point2f& raw = f->keypoints[i].pt;
+    const cv::Point2f& ideal = f->keypoints_undistorted[i].pt;
+    float d = DepthAt(depth_m, Eigen::Vector2d(raw.x, raw.y));
+    if (depth_from_color != nullptr) {
+      // Fixed point z <- depth image at the pixel where the colour-time point x(z) was at depth
+      // time; the result is the point's z at colour time. Start from the uncompensated reading
+      // (or a pure rotation, whose flow does not depend on depth, when there is none).
+      const Eigen::Vector2d pixel(ideal.x, ideal.y);
+      bool rotation_only = !(d > 0);
+      double z = rotation_only ? 1.0 : d;
+      d = 0;
+      for (int iteration = 0; iteration < 2; ++iteration) {
+        const Eigen::Vector3d at_color = camera_.Unproject(pixel, z);
+        const Eigen::Vector3d at_depth =
+            rotation_only ? Eigen::Vector3d(depth_from_color->rotation() * at_color) : *depth_from_color * at_color;
+        if (!(at_depth.z() > 1e-3)) break;
+        const Eigen::Vector2d ideal_at_depth = camera_.ProjectUndistorted(at_depth);
+        const float reading = DepthAt(depth_m, camera_.Distort(ideal_at_depth));
+        if (!(reading > 0)) break;
+        const Eigen::Vector3d back = depth_from_color->Inverse() * camera_.Unproject(ideal_at_depth, reading);
+        if (!(back.z() > 1e-3)) break;
+        z = back.z();
+        d = static_cast<float>(z);
+        rotation_only = false;
+      }
+    }
+    if (!use_far_depth_ && d > close_depth_) d = 0;
+    if (std::isfinite(d) && d > 0) {
+      f->depth[i] = d;
+      f->u_right[i] = ideal.x - bf_ / d;
+    }
+  }
 }
 
 FrameFeatures ExtractFrameFeatures(const cv::Mat& gray, const cv::Mat& depth_m, const PinholeCamera& camera,

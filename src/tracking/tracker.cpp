@@ -38,7 +38,7 @@ std::array<uint8_t, 3> Tracker::ColorAt(const Frame& frame, size_t i) const {
 
 TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::Mat& depth,
                              const std::string& rgb_path, const std::string& depth_path,
-                             std::optional<FrameFeatures> features, double extraction_ms) {
+                             std::optional<FrameFeatures> features, double extraction_ms, double depth_timestamp) {
   Frame frame;
   frame.id = next_frame_id_++;
   frame.timestamp = timestamp;
@@ -51,6 +51,7 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
     frame.features = extractor_.Extract(ToGray(color, false), depth);
     extraction_ms = MillisecondsSince(start);
   }
+  extraction_ms += CompensateDepthTime(frame, depth_timestamp);
   frame.ResetMatches();
   timer_.Add("extraction", extraction_ms);
 
@@ -97,6 +98,7 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
     if (ok) {
       if (last_frame_.has_pose) {
         velocity_ = frame.cam_from_world * last_frame_.cam_from_world.Inverse();
+        velocity_interval_ = frame.timestamp - last_frame_.timestamp;
         velocity_valid_ = true;
       }
       for (size_t i = 0; i < frame.points.size(); ++i) {
@@ -133,6 +135,22 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
   frame.depth.release();
   last_frame_ = std::move(frame);
   return state_;
+}
+
+double Tracker::CompensateDepthTime(Frame& frame, double depth_timestamp) {
+  if (config_.tracking.depth_time_compensation == 0 || frame.depth.empty() || !velocity_valid_ ||
+      !std::isfinite(depth_timestamp) || !(velocity_interval_ > 0)) {
+    return 0.0;
+  }
+  const double offset = depth_timestamp - frame.timestamp;
+  if (std::abs(offset) < 1e-4) return 0.0;  // simultaneous (synthetic data, synchronised sensors)
+  // Constant velocity: the camera at depth time from the camera at colour time is the
+  // velocity scaled to the offset (a fraction of the frame interval, at most one interval).
+  const double fraction = std::clamp(offset / velocity_interval_, -1.0, 1.0);
+  const Rigid3 depth_from_color = Rigid3::Exp(fraction * velocity_.Log());
+  const auto start = std::chrono::steady_clock::now();
+  extractor_.AttachDepth(&frame.features, frame.depth, &depth_from_color);
+  return MillisecondsSince(start);
 }
 
 bool Tracker::Initialise(Frame& frame) {

@@ -53,6 +53,13 @@ struct TrackingOptions {
   // fr1_rpy chunks 0 halves the spread over feature-count perturbations but costs accuracy
   // on synthetic data and on tum_fr1_rpy_150_400 (README, "Point core on real data").
   int far_depth = 1;
+  // Tracking.depthTimeCompensation: 1 = the depth image is read where the keypoint was at the
+  // depth image's own timestamp. A Kinect's depth and colour frames are not simultaneous (TUM
+  // fr1: 0-20 ms apart), and at 1 rad/s a 15 ms offset moves the image by ~8 px, so a keypoint
+  // would take the depth of a neighbouring surface. The camera motion over the offset is the
+  // constant-velocity model's; depth-time and colour-time points are related by it (README,
+  // "Point core on real data"). 0 = the depth pixel under the keypoint (ORB-SLAM2).
+  int depth_time_compensation = 0;
 
   template <class V> void Visit(V&& v) {
     v("Tracking.matchThHigh", match_threshold_high, false);
@@ -67,6 +74,7 @@ struct TrackingOptions {
     v("Tracking.depthEdgeRadius", depth_edge_radius, false);
     v("Tracking.depthEdgeTolerance", depth_edge_tolerance, false);
     v("Tracking.farDepth", far_depth, false);
+    v("Tracking.depthTimeCompensation", depth_time_compensation, false);
   }
 };
 

@@ -10,6 +10,7 @@
 
 #include "voom/core/camera.h"
 #include "voom/core/config.h"
+#include "voom/core/rigid3.h"
 #include "voom/features/orb_extractor.h"
 #include "voom/map/map_data.h"
 
@@ -100,12 +101,19 @@ class FrameFeatureExtractor {
  public:
   FrameFeatureExtractor(const PinholeCamera& camera, const SystemConfig& config);
   FrameFeatures Extract(const cv::Mat& gray, const cv::Mat& depth_m);
+  // (Re)computes f's depth and u_right from `depth_m`. With `depth_from_color` (the camera at
+  // the depth image's time from the camera at the colour image's time), each keypoint's depth
+  // is read where its point was when the depth image was taken, and returned as the point's
+  // depth at colour time (Tracking.depthTimeCompensation); null = the pixel under the keypoint.
+  void AttachDepth(FrameFeatures* f, const cv::Mat& depth_m, const Rigid3* depth_from_color) const;
   const OrbExtractor& orb() const { return orb_; }
 
  private:
   // True when every depth pixel within edge_radius_ of (x, y) is valid and within
   // edge_tolerance_ * depth of `depth` (see TrackingOptions::depth_edge_tolerance).
   bool DepthAgreesAround(const cv::Mat& depth_m, int x, int y, float depth) const;
+  // Depth (m) at the nearest pixel, 0 when there is none or it fails DepthAgreesAround.
+  float DepthAt(const cv::Mat& depth_m, const Eigen::Vector2d& distorted_pixel) const;
 
   PinholeCamera camera_;
   float bf_, close_depth_;

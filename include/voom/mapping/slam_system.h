@@ -3,6 +3,7 @@
 // mapping in its own thread or inline (see MappingMode), objects when detections are
 // given. `voom run` feeds it frames and writes what it returns.
 #include <map>
+#include <limits>
 #include <optional>
 #include <memory>
 #include <string>
@@ -22,6 +23,8 @@ namespace voom {
 
 struct RgbdInput {
   double timestamp = 0;
+  // The depth image's own time (TUM depth.txt); NaN = taken with the colour image.
+  double depth_timestamp = std::numeric_limits<double>::quiet_NaN();
   cv::Mat color;                 // 8-bit BGR as read by OpenCV
   cv::Mat depth;                 // CV_32F metres, 0 = no reading, registered to colour
   const FrameDetections* detections = nullptr;  // nullptr = none for this frame

@@ -5,6 +5,7 @@
 // ObjectGuide: extra matches before the first pose optimisation (coarse-to-fine).
 #include <functional>
 #include <memory>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -66,9 +67,11 @@ class Tracker {
   // `features`, when given, are the frame's features already extracted (with an extractor
   // of the same config, e.g. on a prefetch thread, in `extraction_ms`); otherwise the
   // tracker extracts them.
+  // `depth_timestamp` is the depth image's own time (NaN = the colour image's; see
+  // Tracking.depthTimeCompensation).
   TrackingState Track(double timestamp, const cv::Mat& color, const cv::Mat& depth, const std::string& rgb_path,
                       const std::string& depth_path, std::optional<FrameFeatures> features = std::nullopt,
-                      double extraction_ms = 0.0);
+                      double extraction_ms = 0.0, double depth_timestamp = std::numeric_limits<double>::quiet_NaN());
   // True when the last Track() call recovered from a lost state.
   bool JustRelocalised() const { return just_relocalised_; }
   const Frame& LastFrame() const { return last_frame_; }
@@ -83,6 +86,9 @@ class Tracker {
   const GuidedMatchStats& guided_stats() const { return guided_stats_; }
 
  private:
+  // Tracking.depthTimeCompensation: re-reads the frame's depth at the keypoints' positions at
+  // the depth image's time, predicted by the motion model. Returns the milliseconds it took.
+  double CompensateDepthTime(Frame& frame, double depth_timestamp);
   bool Initialise(Frame& frame);
   bool TrackWithMotionModel(Frame& frame);
   bool TrackReferenceKeyFrame(Frame& frame);
@@ -128,6 +134,7 @@ class Tracker {
   int64_t last_relocalisation_frame_id_ = -1000;
   bool velocity_valid_ = false;
   Rigid3 velocity_;  // cam_from_last_cam of the last tracked step
+  double velocity_interval_ = 0;  // seconds between the two frames of velocity_
   int matches_inliers_ = 0;
   bool just_relocalised_ = false;
   size_t num_relocalisations_ = 0;
