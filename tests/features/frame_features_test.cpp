@@ -240,3 +240,94 @@ TEST(FrameFeatures, DepthAtEdgesAndHolesIsNotUsed) {
 
 }  // namespace
 }  // namespace voom
+
+namespace voom {
+namespace {
+
+// Depth image of a square patch at z = 1 m (|x|, |y| <= 0.2 m) in front of a wall at z = 2 m,
+// both given in the colour camera's frame, seen by the depth camera `depth_from_color`.
+cv::Mat PatchDepthImage(const PinholeCamera& camera, const Rigid3& depth_from_color) {
+  cv::Mat depth(camera.height, camera.width, CV_32FC1);
+  const Rigid3 color_from_depth = depth_from_color.Inverse();
+  const Eigen::Vector3d origin = color_from_depth.translation();
+  for (int v = 0; v < depth.rows; ++v) {
+    for (int u = 0; u < depth.cols; ++u) {
+      const Eigen::Vector3d ray_depth = camera.Unproject(Eigen::Vector2d(u, v), 1.0);  // z = 1
+      const Eigen::Vector3d ray = color_from_depth.rotation() * ray_depth;
+      double lambda = (1.0 - origin.z()) / ray.z();
+      const Eigen::Vector3d on_patch = origin + lambda * ray;
+      if (std::abs(on_patch.x()) > 0.2 || std::abs(on_patch.y()) > 0.2) lambda = (2.0 - origin.z()) / ray.z();
+      depth.at<float>(v, u) = static_cast<float>(lambda);  // ray_depth has z = 1: lambda is z
+    }
+  }
+  return depth;
+}
+
+// Keypoints just inside the patch's left and right borders at colour time: while the camera
+// yaws between the colour and the depth image, the depth under them belongs to the wall (or
+// the edge); compensated by the motion they read the patch.
+TEST(FrameFeatures, DepthTimeCompensationReadsWhereThePointWas) {
+  for (const bool distorted : {false, true}) {
+    SystemConfig config = PinholeConfig640x480();
+    if (distorted) {
+      config.camera.k1 = 0.26;
+      config.camera.k2 = -0.95;
+      config.camera.p1 = -0.005;
+      config.camera.p2 = 0.0026;
+      config.camera.k3 = 1.16;
+    }
+    const PinholeCamera& camera = config.camera;
+    const PinholeCamera ideal = camera.Undistorted();
+    // 1 rad/s for 12 ms about y plus a little about x, and 4 mm of translation.
+    const Rigid3 depth_from_color = Rigid3::Exp((Vector6d() << 0.002, 0.012, 0.0, 0.004, 0.0, 0.001).finished());
+    cv::Mat depth = PatchDepthImage(ideal, depth_from_color);
+    if (distorted) {
+      // Registered to the raw colour image: the raw pixel q shows what the ideal pixel
+      // Undistort(q) shows.
+      cv::Mat raw(depth.size(), CV_32FC1);
+      for (int v = 0; v < raw.rows; ++v) {
+        for (int u = 0; u < raw.cols; ++u) {
+          const Eigen::Vector2d p = camera.Undistort(Eigen::Vector2d(u, v));
+          const int x = std::clamp(int(std::lround(p.x())), 0, raw.cols - 1);
+          const int y = std::clamp(int(std::lround(p.y())), 0, raw.rows - 1);
+          raw.at<float>(v, u) = depth.at<float>(y, x);
+        }
+      }
+      depth = raw;
+    }
+
+    FrameFeatures f;
+    const double border_u[2] = {ideal.fx * -0.2 + ideal.cx, ideal.fx * 0.2 + ideal.cx};
+    for (const double u_border : border_u) {
+      for (const double inset : {4.0, 6.0}) {
+        for (const double y_metric : {-0.1, 0.0, 0.1}) {
+          const double u = u_border < ideal.cx ? u_border + inset : u_border - inset;
+          const Eigen::Vector2d ideal_pixel(u, ideal.fy * y_metric + ideal.cy);
+          const Eigen::Vector2d raw_pixel = camera.Distort(ideal_pixel);
+          cv::KeyPoint kp(cv::Point2f(float(raw_pixel.x()), float(raw_pixel.y())), 31.0f, 0.0f, 0.0f, 0);
+          f.keypoints.push_back(kp);
+          kp.pt = cv::Point2f(float(ideal_pixel.x()), float(ideal_pixel.y()));
+          f.keypoints_undistorted.push_back(kp);
+        }
+      }
+    }
+    const FrameFeatureExtractor extractor(camera, config);
+    FrameFeatures plain = f;
+    extractor.AttachDepth(&plain, depth, nullptr);
+    extractor.AttachDepth(&f, depth, &depth_from_color);
+    int plain_on_patch = 0;
+    for (size_t i = 0; i < f.size(); ++i) {
+      ASSERT_TRUE(f.HasDepth(i)) << "keypoint " << i << (distorted ? " (distorted)" : "");
+      // z of the patch point at colour time is exactly 1 m; the depth image's nearest pixel
+      // and the small motion change it by well under 1%.
+      EXPECT_NEAR(f.depth[i], 1.0f, 0.01f) << "keypoint " << i;
+      EXPECT_NEAR(f.u_right[i], f.keypoints_undistorted[i].pt.x - config.bf / f.depth[i], 1e-3);
+      if (plain.HasDepth(i) && std::abs(plain.depth[i] - 1.0f) < 0.01f) ++plain_on_patch;
+    }
+    // Uncompensated, the keypoints of one border read the wall or an edge.
+    EXPECT_LE(plain_on_patch, int(f.size()) / 2 + 1);
+  }
+}
+
+}  // namespace
+}  // namespace voom
