@@ -289,8 +289,79 @@ void Map::EraseKeyFrame(KeyFrame* keyframe) {
   keyframe->connections.clear();
   keyframe->ordered_connections.clear();
   keyframe->ordered_weights.clear();
+  for (const auto& [object_id, count] : keyframe->objects) {
+    LinkThroughObject(keyframe, object_id, -1);
+    auto it = object_keyframes_.find(object_id);
+    if (it == object_keyframes_.end()) continue;
+    it->second.erase(keyframe);
+    if (it->second.empty()) object_keyframes_.erase(it);
+  }
+  keyframe->objects.clear();
+  keyframe->object_connections.clear();
   keyframe->bad = true;
   keyframes_.erase(keyframe->id);
+}
+
+void Map::LinkThroughObject(KeyFrame* keyframe, int64_t object_id, int delta) {
+  auto it = object_keyframes_.find(object_id);
+  if (it == object_keyframes_.end()) return;
+  auto add = [delta](KeyFrame* a, KeyFrame* b) {
+    const int w = (a->object_connections[b] += delta);
+    if (w <= 0) a->object_connections.erase(b);
+  };
+  for (KeyFrame* other : it->second) {
+    if (other == keyframe) continue;
+    add(keyframe, other);
+    add(other, keyframe);
+  }
+}
+
+void Map::AddObjectObservation(KeyFrame* keyframe, int64_t object_id) {
+  if (keyframe == nullptr || keyframe->bad || object_id < 0) return;
+  if (keyframe->objects[object_id]++ > 0) return;  // already linked through this object
+  LinkThroughObject(keyframe, object_id, +1);
+  object_keyframes_[object_id].insert(keyframe);
+}
+
+void Map::MergeObjects(int64_t removed, int64_t kept) {
+  if (removed == kept) return;
+  auto it = object_keyframes_.find(removed);
+  if (it == object_keyframes_.end()) return;
+  std::vector<std::pair<KeyFrame*, int>> counts;
+  for (KeyFrame* kf : it->second) counts.emplace_back(kf, kf->objects[removed]);
+  RemoveObject(removed);
+  for (const auto& [kf, count] : counts) {
+    AddObjectObservation(kf, kept);
+    kf->objects[kept] += count - 1;
+  }
+}
+
+void Map::RemoveObject(int64_t object_id) {
+  auto it = object_keyframes_.find(object_id);
+  if (it == object_keyframes_.end()) return;
+  // Observers leave one by one, so each pair loses the shared object once.
+  while (!it->second.empty()) {
+    KeyFrame* kf = *it->second.begin();
+    it->second.erase(it->second.begin());
+    LinkThroughObject(kf, object_id, -1);
+    kf->objects.erase(object_id);
+  }
+  object_keyframes_.erase(it);
+}
+
+std::vector<KeyFrame*> Map::KeyFramesObserving(int64_t object_id) const {
+  auto it = object_keyframes_.find(object_id);
+  if (it == object_keyframes_.end()) return {};
+  return std::vector<KeyFrame*>(it->second.begin(), it->second.end());
+}
+
+std::vector<KeyFrame*> Map::ObjectCovisibles(const KeyFrame* keyframe) const {
+  std::vector<std::pair<int, KeyFrame*>> ranked;
+  for (const auto& [kf, w] : keyframe->object_connections) ranked.emplace_back(w, kf);
+  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<KeyFrame*> out;
+  for (const auto& [w, kf] : ranked) out.push_back(kf);
+  return out;
 }
 
 std::vector<KeyFrame*> Map::KeyFrames() const {
@@ -337,6 +408,9 @@ MapData Map::ToData() const {
     k.parent_id = kf->parent ? kf->parent->id : -1;
     for (const auto& [other, w] : kf->connections) {
       if (other->id > kf->id && !other->bad) data.covisibility.push_back({kf->id, other->id, w});
+    }
+    for (const auto& [other, w] : kf->object_connections) {
+      if (other->id > kf->id && !other->bad) data.object_covisibility.push_back({kf->id, other->id, w});
     }
     data.keyframes.push_back(std::move(k));
   }

@@ -62,35 +62,32 @@ void ObjectLandmarks::OnKeyFrame(KeyFrame* keyframe, const Frame& frame) {
 
 std::vector<KeyFrame*> ObjectLandmarks::ObjectCovisibleKeyFrames(KeyFrame* keyframe) {
   if (!guide_mapping_) return {};
-  std::vector<int64_t> object_ids;
+  // The map's object graph, plus the objects the keyframe's detections were associated with
+  // in tracking: BA runs before ProcessKeyFrame adds its observations to the graph.
+  std::map<KeyFrame*, int, ById> shared(keyframe->object_connections.begin(), keyframe->object_connections.end());
+  std::vector<int64_t> pending_objects;
   {
     std::lock_guard<std::mutex> lock(pending_mutex_);
     auto it = pending_.find(keyframe->id);
-    if (it != pending_.end()) object_ids = it->second.associated_objects;
+    if (it != pending_.end()) pending_objects = it->second.associated_objects;
   }
-  for (const auto& [id, n] : keyframe->objects) object_ids.push_back(id);
-  // Keyframes observing the same objects, ranked by the number of shared objects; the
-  // point-covisible ones are already in the window.
-  std::map<int64_t, int> shared;
-  std::sort(object_ids.begin(), object_ids.end());
-  object_ids.erase(std::unique(object_ids.begin(), object_ids.end()), object_ids.end());
-  for (int64_t id : object_ids) {
-    if (id < 0) continue;
-    const auto object = objects_.Find(id);
-    if (!object) continue;
-    for (const auto& o : object->observations) shared[o.keyframe_id]++;
+  std::sort(pending_objects.begin(), pending_objects.end());
+  pending_objects.erase(std::unique(pending_objects.begin(), pending_objects.end()), pending_objects.end());
+  for (int64_t id : pending_objects) {
+    if (id < 0 || keyframe->objects.count(id)) continue;
+    for (KeyFrame* kf : map_.KeyFramesObserving(id)) shared[kf]++;
   }
-  std::vector<std::pair<int, int64_t>> ranked;
-  for (const auto& [kf_id, n] : shared) {
-    KeyFrame* kf = map_.FindKeyFrame(kf_id);
-    if (!kf || kf == keyframe || keyframe->connections.count(kf)) continue;
-    ranked.emplace_back(-n, kf_id);
+  // Ranked by shared objects; the point-covisible keyframes are already in the window.
+  std::vector<std::pair<int, KeyFrame*>> ranked;
+  for (const auto& [kf, n] : shared) {
+    if (kf == keyframe || kf->bad || keyframe->connections.count(kf)) continue;
+    ranked.emplace_back(n, kf);
   }
-  std::sort(ranked.begin(), ranked.end());
+  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   std::vector<KeyFrame*> out;
-  for (const auto& [neg, kf_id] : ranked) {
+  for (const auto& [n, kf] : ranked) {
     if (out.size() >= kMaxObjectCovisibleKeyFrames) break;
-    out.push_back(map_.FindKeyFrame(kf_id));
+    out.push_back(kf);
   }
   return out;
 }
@@ -100,12 +97,11 @@ void ObjectLandmarks::OnKeyFrameCulled(KeyFrame* keyframe) {
     std::lock_guard<std::mutex> lock(pending_mutex_);
     pending_.erase(keyframe->id);
   }
-  keyframe->objects.clear();
+  // Map::EraseKeyFrame already took the keyframe out of the object graph.
   const std::vector<int64_t> removed = objects_.RemoveKeyframe(keyframe->id);
   if (removed.empty()) return;
   const std::set<int64_t> gone(removed.begin(), removed.end());
-  for (KeyFrame* kf : map_.KeyFrames())
-    for (int64_t id : removed) kf->objects.erase(id);
+  for (int64_t id : removed) map_.RemoveObject(id);
   for (MapPoint* p : map_.Points())
     if (gone.count(p->object_id)) p->object_id = -1;
 }
@@ -142,25 +138,17 @@ void ObjectLandmarks::ProcessKeyFrame(KeyFrame* keyframe) {
   }
   const KeyframeObjectsResult result = objects_.AddKeyframe(input);
   std::lock_guard<std::mutex> lock(map_.mutex());
+  // Merges and culls first: detection_objects already names the surviving objects.
+  for (const auto& [removed, kept] : result.merged) map_.MergeObjects(removed, kept);
+  for (int64_t culled : result.culled) map_.RemoveObject(culled);
   for (int64_t id : result.detection_objects) {
-    if (id >= 0) keyframe->objects[id]++;
+    if (id >= 0) map_.AddObjectObservation(keyframe, id);
   }
   for (int64_t point_id : result.detached_points) {
     if (MapPoint* p = map_.FindPoint(point_id)) p->object_id = -1;
   }
   for (const auto& [point_id, object_id] : result.attached) {
     if (MapPoint* p = map_.FindPoint(point_id)) p->object_id = object_id;
-  }
-  if (!result.merged.empty() || !result.culled.empty()) {
-    for (KeyFrame* kf : map_.KeyFrames()) {
-      for (const auto& [removed, kept] : result.merged) {
-        auto it = kf->objects.find(removed);
-        if (it == kf->objects.end()) continue;
-        kf->objects[kept] += it->second;
-        kf->objects.erase(removed);
-      }
-      for (int64_t culled : result.culled) kf->objects.erase(culled);
-    }
   }
 }
 

@@ -110,15 +110,6 @@ MapData SlamSystem::ExportMap(const std::string& sequence_dir) const {
   data.sequence_dir = sequence_dir;
   if (impl_->objects) {
     data.objects = impl_->objects->ToData();
-    // Object covisibility graph: keyframes linked by the number of objects both observe.
-    std::map<int64_t, std::vector<int64_t>> keyframes_of_object;
-    for (KeyFrame* kf : impl_->map.KeyFrames())
-      for (const auto& [object_id, n] : kf->objects) keyframes_of_object[object_id].push_back(kf->id);
-    std::map<std::pair<int64_t, int64_t>, int> shared;
-    for (const auto& [object_id, kfs] : keyframes_of_object)
-      for (size_t a = 0; a < kfs.size(); ++a)
-        for (size_t b = a + 1; b < kfs.size(); ++b) shared[{kfs[a], kfs[b]}]++;
-    for (const auto& [pair, n] : shared) data.object_covisibility.push_back({pair.first, pair.second, n});
   }
   return data;
 }

@@ -104,8 +104,11 @@ class KeyFrame {
   // Set when the keyframe is culled: its pose relative to its parent at that time, so
   // frames that referenced it can still be placed.
   Rigid3 cam_from_parent;
-  // Objects observed in this keyframe (object graph): object id -> detection count.
+  // Object covisibility graph (kept by Map, see Map::AddObjectObservation): objects observed
+  // in this keyframe (object id -> detection count) and keyframes sharing objects with it
+  // (-> number of objects both observe).
   std::map<int64_t, int> objects;
+  std::map<KeyFrame*, int, ById> object_connections;
   bool bad = false;
 
   // Scratch of the threads.
@@ -154,15 +157,32 @@ class Map {
   // Every keyframe ever created (bad ones too), by id: frames keep references to them.
   const std::vector<std::unique_ptr<KeyFrame>>& AllKeyFrames() const { return all_keyframes_; }
 
-  // Plain-data picture of the live map (objects are added by the caller).
+  // Object covisibility graph (VOOM): keyframe-object observations and keyframe-keyframe
+  // weights = shared objects, kept current through these calls and EraseKeyFrame.
+  void AddObjectObservation(KeyFrame* keyframe, int64_t object_id);
+  // Object `removed` merged into `kept`: its observations move over (counts add up).
+  void MergeObjects(int64_t removed, int64_t kept);
+  void RemoveObject(int64_t object_id);
+  // Live keyframes observing the object, by id.
+  std::vector<KeyFrame*> KeyFramesObserving(int64_t object_id) const;
+  // Keyframes sharing objects with `keyframe`, most shared first (ties: older first).
+  std::vector<KeyFrame*> ObjectCovisibles(const KeyFrame* keyframe) const;
+
+  // Plain-data picture of the live map, with both graphs (object landmarks are added by the
+  // caller).
   MapData ToData() const;
 
  private:
+  // Adds `delta` to the weight between `keyframe` and every other keyframe observing the
+  // object (edges that reach 0 are removed).
+  void LinkThroughObject(KeyFrame* keyframe, int64_t object_id, int delta);
+
   std::mutex mutex_;
   std::vector<std::unique_ptr<KeyFrame>> all_keyframes_;
   std::vector<std::unique_ptr<MapPoint>> all_points_;
   std::map<int64_t, KeyFrame*> keyframes_;
   std::map<int64_t, MapPoint*> points_;
+  std::map<int64_t, std::set<KeyFrame*, ById>> object_keyframes_;  // object id -> observers
   int64_t next_point_id_ = 0;
 };
 
