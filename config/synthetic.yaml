@@ -24,3 +24,5 @@ Camera.bf: 40.0
 ThDepth: 40.0
 # 16-bit depth PNG value per metre; 0 = no reading.
 DepthMapFactor: 5000.0
+# The ray caster exposes every row at once: no rolling shutter.
+Tracking.rollingShutterReadout: 0.0

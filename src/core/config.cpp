@@ -216,6 +216,9 @@ void SystemConfig::Check() const {
   if (!(tracking.depth_edge_tolerance >= 0 && tracking.depth_edge_tolerance <= 10))
     bad("Tracking.depthEdgeTolerance", "must be in [0, 10] (0 = off)");
   if (tracking.far_depth != 0 && tracking.far_depth != 1) bad("Tracking.farDepth", "must be 0 or 1");
+  if (!(tracking.rolling_shutter_readout >= 0 && tracking.rolling_shutter_readout <= 1.0)) {
+    bad("Tracking.rollingShutterReadout", "must be a time in seconds in [0, 1] (0 = global shutter)");
+  }
   if (tracking.depth_time_compensation != 0 && tracking.depth_time_compensation != 1) {
     bad("Tracking.depthTimeCompensation", "must be 0 or 1");
   }

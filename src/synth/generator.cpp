@@ -84,6 +84,7 @@ SystemConfig SynthConfig(const PinholeCamera& camera, double fps) {
   config.th_depth = 40.0;
   config.depth_map_factor = 5000.0;
   config.source = "voom synth";
+  config.tracking.rolling_shutter_readout = 0;  // the ray caster exposes every row at once
   return config;
 }
 

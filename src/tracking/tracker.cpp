@@ -52,6 +52,7 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
     extraction_ms = MillisecondsSince(start);
   }
   extraction_ms += CompensateDepthTime(frame, depth_timestamp);
+  CompensateRollingShutter(frame);
   frame.ResetMatches();
   timer_.Add("extraction", extraction_ms);
 
@@ -151,6 +152,21 @@ double Tracker::CompensateDepthTime(Frame& frame, double depth_timestamp) {
   const auto start = std::chrono::steady_clock::now();
   extractor_.AttachDepth(&frame.features, frame.depth, &depth_from_color);
   return MillisecondsSince(start);
+}
+
+void Tracker::CompensateRollingShutter(Frame& frame) {
+  const double readout = config_.tracking.rolling_shutter_readout;
+  if (!(readout > 0) || !velocity_valid_ || !(velocity_interval_ > 0)) return;
+  // The motion model's rotation rate stands for the frame's (constant velocity).
+  const RollingShutter shutter{velocity_.Log().head<3>() / velocity_interval_, readout, double(camera_.height)};
+  FrameFeatures& f = frame.features;
+  for (size_t i = 0; i < f.size(); ++i) {
+    cv::Point2f& p = f.keypoints_undistorted[i].pt;
+    const Eigen::Vector2d q = shutter.ToMiddleRow(pinhole_, f.keypoints[i].pt.y, Eigen::Vector2d(p.x, p.y));
+    p = cv::Point2f(float(q.x()), float(q.y()));
+    if (f.depth[i] > 0) f.u_right[i] = p.x - f.bf / f.depth[i];
+  }
+  f.grid = FeatureGrid(f.bounds, f.keypoints_undistorted);
 }
 
 bool Tracker::Initialise(Frame& frame) {

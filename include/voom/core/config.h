@@ -60,6 +60,11 @@ struct TrackingOptions {
   // constant-velocity model's; depth-time and colour-time points are related by it (README,
   // "Point core on real data"). 0 = the depth pixel under the keypoint (ORB-SLAM2).
   int depth_time_compensation = 0;
+  // Tracking.rollingShutterReadout: time (s) from the colour image's first row to its last.
+  // Keypoints are moved to the middle row's time by the motion model's rotation (see
+  // tracking/rolling_shutter.h). The default is the Kinect v1 colour camera's (README, "Point
+  // core on real data"); 0 = global shutter (ORB-SLAM2; voom synth writes 0).
+  double rolling_shutter_readout = 0.02;
 
   template <class V> void Visit(V&& v) {
     v("Tracking.matchThHigh", match_threshold_high, false);
@@ -75,6 +80,7 @@ struct TrackingOptions {
     v("Tracking.depthEdgeTolerance", depth_edge_tolerance, false);
     v("Tracking.farDepth", far_depth, false);
     v("Tracking.depthTimeCompensation", depth_time_compensation, false);
+    v("Tracking.rollingShutterReadout", rolling_shutter_readout, false);
   }
 };
 

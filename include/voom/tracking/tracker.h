@@ -17,6 +17,7 @@
 #include "voom/tracking/frame.h"
 #include "voom/tracking/keyframe_sink.h"
 #include "voom/tracking/pose_optimizer.h"
+#include "voom/tracking/rolling_shutter.h"
 
 namespace voom {
 
@@ -88,6 +89,9 @@ class Tracker {
  private:
   // Tracking.depthTimeCompensation: re-reads the frame's depth at the keypoints' positions at
   // the depth image's time, predicted by the motion model. Returns the milliseconds it took.
+  // Tracking.rollingShutterReadout: keypoints moved to the middle row's time by the motion
+  // model's rotation (needs a motion model; the first frames and those after a loss keep theirs).
+  void CompensateRollingShutter(Frame& frame);
   double CompensateDepthTime(Frame& frame, double depth_timestamp);
   bool Initialise(Frame& frame);
   bool TrackWithMotionModel(Frame& frame);
