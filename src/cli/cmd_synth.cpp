@@ -22,6 +22,8 @@ struct SynthArgs {
   double score_min = 0, score_max = 0, fp_score_min = 0, fp_score_max = 0;
   int min_pixels = 0;
   bool exact_depth = false, noisy_depth = false;
+  bool texture_loss = false;
+  double texture_residual = 0.15;
 };
 
 }  // namespace
@@ -37,9 +39,15 @@ void AddSynthCommand(CLI::App& app, CommandAction& action) {
       "        miss rate 0.03, 0.1 false positives/frame, class flips 0.02, scores 0.5-0.95 (FP 0.1-0.4)\n"
       "  hard: 900 frames, orbit around the desk with stronger shake, Kinect-like depth noise;\n"
       "        box jitter 3 px, miss rate 0.15, 0.8 false positives/frame, class flips 0.1,\n"
-      "        scores 0.3-0.9 (FP 0.1-0.5)");
+      "        scores 0.3-0.9 (FP 0.1-0.5)\n"
+      "  revisit: 660 frames (22 s): 4 s at the desk, a full turn of the view over the walls\n"
+      "        (no object in view for ~9 s, up to ~37 deg/s), back to the first views of the desk;\n"
+      "        Kinect-like depth noise; box jitter 2 px, miss rate 0.08, 0.3 false positives/frame,\n"
+      "        class flips 0.05, scores 0.4-0.92 (FP 0.1-0.45).\n"
+      "        --texture-loss: once the desk is back in view (16.5-17.5 s) the room and table fade\n"
+      "        to their mean colour (--texture-residual of the contrast left), objects keep theirs");
   sub->add_option("--out", args->out, "Output sequence folder")->required();
-  sub->add_option("--preset", args->preset, "easy | hard")->default_val("easy");
+  sub->add_option("--preset", args->preset, "easy | hard | revisit")->default_val("easy");
   auto* frames = sub->add_option("--frames", args->frames, "Number of frames (default: preset's)");
   sub->add_option("--seed", args->seed, "Random seed (scene jitter, textures, hand shake, noise)")
       ->default_val(1);
@@ -63,6 +71,11 @@ void AddSynthCommand(CLI::App& app, CommandAction& action) {
   auto* noisy =
       sub->add_flag("--noisy-depth", args->noisy_depth, "Kinect-like depth noise, whatever the preset");
   exact->excludes(noisy);
+  sub->add_flag("--texture-loss", args->texture_loss,
+                "Revisit preset: room and table lose their texture in phase C (objects keep theirs)");
+  sub->add_option("--texture-residual", args->texture_residual,
+                  "Contrast the lost textures keep, 0 (flat) to 1 (no loss)")
+      ->default_val(0.15);
 
   sub->callback([&action, args, frames, jitter, miss, fp, flip, smin, smax, fmin, fmax, pixels] {
     action = [args, frames, jitter, miss, fp, flip, smin, smax, fmin, fmax, pixels] {
@@ -85,6 +98,8 @@ void AddSynthCommand(CLI::App& app, CommandAction& action) {
       if (pixels->count()) options.detection.min_visible_pixels = args->min_pixels;
       if (args->exact_depth) options.depth_noise.enabled = false;
       if (args->noisy_depth) options.depth_noise.enabled = true;
+      options.texture_loss = args->texture_loss;
+      options.texture_residual = args->texture_residual;
       const synth::SynthReport report = synth::GenerateSequence(options);
       std::fprintf(stderr,
                    "voom synth: %d frames, %zu detections -> %s (%.1f s, %.1f frames/s; median ray casting "

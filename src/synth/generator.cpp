@@ -35,6 +35,17 @@ SynthOptions PresetOptions(Preset preset) {
     o.detection.score_max = 0.95;
     o.detection.fp_score_min = 0.1;
     o.detection.fp_score_max = 0.4;
+  } else if (preset == Preset::kRevisit) {
+    o.frames = 720;
+    o.depth_noise.enabled = true;
+    o.detection.box_jitter_px = 2.0;
+    o.detection.miss_rate = 0.08;
+    o.detection.false_positives = 0.3;
+    o.detection.class_flip_rate = 0.05;
+    o.detection.score_min = 0.4;
+    o.detection.score_max = 0.92;
+    o.detection.fp_score_min = 0.1;
+    o.detection.fp_score_max = 0.45;
   } else {
     o.frames = 900;
     o.depth_noise.enabled = true;
@@ -59,6 +70,10 @@ void SynthOptions::Check() const {
                       std::to_string(height));
   if (threads < 0 || threads > 1024) throw ConfigError("synth: --threads must be in [0, 1024]");
   if (!(fps > 0) || fps > 1000) throw ConfigError("synth: fps must be in (0, 1000]");
+  if (texture_loss && preset != Preset::kRevisit)
+    throw ConfigError("synth: --texture-loss needs --preset revisit");
+  if (!(texture_residual >= 0 && texture_residual <= 1))
+    throw ConfigError("synth: --texture-residual must be in [0, 1]");
   detection.Check();
 }
 
@@ -166,6 +181,9 @@ SynthReport GenerateSequence(const SynthOptions& options) {
     render_options.threads = threads;
     render_options.depth_noise = options.depth_noise;
     render_options.noise_seed = HashCombine(options.seed, 0xde9a7, uint64_t(i));
+    if (options.texture_loss)
+      render_options.surface_texture =
+          1.0 - RevisitTextureLoss(i / options.fps) * (1.0 - options.texture_residual);
     RenderedFrame frame = RenderFrame(setup.scene, setup.camera, stamped.world_from_cam, render_options);
     const std::vector<InstanceDetection> truth =
         DetectInstances(frame.instances, setup.scene, options.detection.min_visible_pixels);

@@ -17,6 +17,9 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kRowBlock = 8;  // rows per work unit; blocks are dealt round-robin to threads
+// Texture loss: mean albedos at footprints 2 mm .. 64 mm (beyond, the textures are flat).
+constexpr int kFadeLevels = 6;
+constexpr float kFadeFootprint0 = 0.002f;
 
 // Per-view copy of a primitive with its ray origin already in the local frame.
 struct PreparedPrimitive {
@@ -32,6 +35,11 @@ struct PreparedPrimitive {
   // s = -height / (normal . d) without a change of frame.
   Eigen::Vector3d plane_normal_world;
   double origin_height = 0;
+  // Texture loss (RenderOptions::surface_texture < 1, non-object primitives only).
+  bool faded = false;
+  // Mean albedo per box face (FaceIndex; planes use face 0) and footprint level
+  // k = kFadeFootprint0 * 2^k, interpolated in log footprint.
+  Eigen::Vector3f mean_albedo[6][kFadeLevels];
 };
 
 // All primitives of one view, with one bounding sphere around the non-planar ones (the
@@ -46,11 +54,17 @@ struct PreparedScene {
   double group_radius2 = 0;
 };
 
-PreparedScene Prepare(const SynthScene& scene, const Eigen::Vector3d& origin_world) {
+PreparedScene Prepare(const SynthScene& scene, const Eigen::Vector3d& origin_world, double surface_texture) {
   PreparedScene prepared;
   for (const Primitive& prim : scene.primitives()) {
     PreparedPrimitive p;
     p.primitive = &prim;
+    if (surface_texture < 1.0 && prim.object_id == 0) {
+      p.faded = true;
+      for (int face = 0; face < (prim.shape == Shape::kBox ? 6 : 1); ++face)
+        for (int k = 0; k < kFadeLevels; ++k)
+          p.mean_albedo[face][k] = MeanAlbedo(prim, face, kFadeFootprint0 * float(1 << k));
+    }
     p.local_from_world = prim.world_from_local.RotationMatrix().transpose();
     p.origin_local = p.local_from_world * (origin_world - prim.world_from_local.translation());
     if (prim.shape == Shape::kPlane) {
@@ -228,7 +242,10 @@ RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera, 
 
   const Eigen::Vector3d origin = world_from_cam.translation();
   const Eigen::Matrix3d world_from_cam_rotation = world_from_cam.RotationMatrix();
-  const PreparedScene prepared = Prepare(scene, origin);
+  if (!(options.surface_texture >= 0.0 && options.surface_texture <= 1.0))
+    throw ConfigError("synth: surface texture contrast must be in [0, 1]");
+  const PreparedScene prepared = Prepare(scene, origin, options.surface_texture);
+  const float contrast = float(options.surface_texture);
   const double inv_fx = 1.0 / camera.fx, inv_fy = 1.0 / camera.fy;
   const float mean_focal = float(0.5 * (camera.fx + camera.fy));
 
@@ -258,7 +275,14 @@ RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera, 
       const Eigen::Vector3d point_local = hit.prim->origin_local + hit.s * (hit.prim->local_from_world * dir);
       // Metres per pixel on the surface, stretched by the incidence (clamped at ~80 deg).
       const float footprint = float(hit.s * dir_norm / mean_focal / std::max(cos_in, 0.17));
-      const Eigen::Vector3f albedo = SurfaceAlbedo(prim, point_local, hit.normal_local, footprint);
+      Eigen::Vector3f albedo = SurfaceAlbedo(prim, point_local, hit.normal_local, footprint);
+      if (hit.prim->faded) {
+        const Eigen::Vector3f* means = hit.prim->mean_albedo[FaceIndex(prim, hit.normal_local)];
+        const float level = std::min(std::max(std::log2(footprint / kFadeFootprint0), 0.0f), kFadeLevels - 1.0f);
+        const int k = std::min(int(level), kFadeLevels - 2);
+        const Eigen::Vector3f mean = means[k] + (level - k) * (means[k + 1] - means[k]);
+        albedo = mean + contrast * (albedo - mean);
+      }
       const float light = Shade(normal);
       color[3 * u + 0] = ToByte(albedo.z() * light);  // BGR
       color[3 * u + 1] = ToByte(albedo.y() * light);

@@ -199,16 +199,15 @@ Eigen::Vector3f SurfaceAlbedo(const Primitive& primitive, const Eigen::Vector3d&
       t = float(p.y());
       break;
     case Shape::kBox: {
-      int axis = 0;
-      for (int i = 1; i < 3; ++i)
-        if (std::abs(n[i]) > std::abs(n[axis])) axis = i;
+      const int face = FaceIndex(primitive, n);
+      const int axis = face / 2;
       // Face coordinates: for the top and bottom faces (local z) run s along x, so table
       // planks follow the table's length.
       const int a = axis == 2 ? 0 : (axis == 0 ? 1 : 0);
       const int b = axis == 2 ? 1 : 2;
       s = float(p[a]);
       t = float(p[b]);
-      seed += 0x68e31da4u * uint32_t(2 * axis + (n[axis] > 0 ? 1 : 0) + 1);
+      seed += 0x68e31da4u * uint32_t(face + 1);
       break;
     }
     case Shape::kEllipsoid: {
@@ -235,6 +234,38 @@ Eigen::Vector3f SurfaceAlbedo(const Primitive& primitive, const Eigen::Vector3d&
       return ObjectTexture(s, t, footprint, seed);
   }
   return Eigen::Vector3f(0.5f, 0.5f, 0.5f);
+}
+
+int FaceIndex(const Primitive& primitive, const Eigen::Vector3d& n) {
+  if (primitive.shape != Shape::kBox) return 0;
+  int axis = 0;
+  for (int i = 1; i < 3; ++i)
+    if (std::abs(n[i]) > std::abs(n[axis])) axis = i;
+  return 2 * axis + (n[axis] > 0 ? 1 : 0);
+}
+
+Eigen::Vector3f MeanAlbedo(const Primitive& primitive, int face, float footprint) {
+  // Sample spacing incommensurate with the brick, tile and plank sizes, so the grid does
+  // not alias with their patterns.
+  const bool plane = primitive.shape == Shape::kPlane;
+  const int axis = plane ? 2 : face / 2;
+  const double sign = plane || (face & 1) ? 1.0 : -1.0;
+  const Eigen::Vector3d half = plane ? Eigen::Vector3d(3.0, 3.0, 0.0) : primitive.half_size;
+  const int samples = plane ? 64 : 32;
+  const int a = (axis + 1) % 3, b = (axis + 2) % 3;
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();
+  n[axis] = sign;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (int i = 0; i < samples; ++i) {
+    for (int j = 0; j < samples; ++j) {
+      Eigen::Vector3d p = Eigen::Vector3d::Zero();
+      p[axis] = sign * half[axis];
+      p[a] = half[a] * (2 * (i + 0.5 + 0.1234 * std::sin(7.1 * j)) / samples - 1);
+      p[b] = half[b] * (2 * (j + 0.5 + 0.1234 * std::sin(5.3 * i)) / samples - 1);
+      sum += SurfaceAlbedo(primitive, p, n, footprint).cast<double>();
+    }
+  }
+  return Eigen::Vector3f((sum / double(samples * samples)).cast<float>());
 }
 
 }  // namespace voom::synth

@@ -15,4 +15,14 @@ namespace voom::synth {
 Eigen::Vector3f SurfaceAlbedo(const Primitive& primitive, const Eigen::Vector3d& point_local,
                               const Eigen::Vector3d& normal_local, float footprint);
 
+// Texture loss. A box has one texture per face (its own seed): FaceIndex (0..5, from the
+// local normal, as SurfaceAlbedo picks the face; 0 for planes and ellipsoids) names it.
+// MeanAlbedo is that face's mean albedo seen with pixel footprint `footprint` (features
+// below a pixel already fade, not always to their mean: far bricks lose their light
+// mortar), the colour a texture-less version of it has at that distance: the average of
+// SurfaceAlbedo over a fine grid on the face, or on a 6 m x 6 m patch of a plane around its
+// origin. Not meant for ellipsoids (objects keep their texture).
+int FaceIndex(const Primitive& primitive, const Eigen::Vector3d& normal_local);
+Eigen::Vector3f MeanAlbedo(const Primitive& primitive, int face, float footprint);
+
 }  // namespace voom::synth

@@ -18,13 +18,17 @@ namespace voom::synth {
 struct SynthOptions {
   std::string out_dir;
   Preset preset = Preset::kEasy;
-  int frames = 300;  // easy 300 (10 s), hard 900 (30 s)
+  int frames = 300;  // easy 300 (10 s), hard 900 (30 s), revisit 660 (22 s)
   uint64_t seed = 1;
   int width = 640, height = 480;
   int threads = 0;  // 0 = std::thread::hardware_concurrency()
   double fps = 30.0;
   DepthNoiseOptions depth_noise;    // hard: Kinect-like noise on
   DetectionNoiseOptions detection;  // see PresetOptions for the per-preset values
+  // Revisit preset only: in phase C the room and table lose their texture (RevisitTextureLoss
+  // schedule), fading to their mean albedo with this much contrast left; objects keep theirs.
+  bool texture_loss = false;
+  double texture_residual = 0.15;
   // Throws ConfigError naming the option.
   void Check() const;
 };
@@ -34,6 +38,8 @@ struct SynthOptions {
 //         positives 0.1 per frame, class flips 0.02, scores 0.5-0.95 (FP 0.1-0.4).
 //   hard: 900 frames, Kinect-like depth; detections: box jitter 3 px, miss 0.15, false
 //         positives 0.8 per frame, class flips 0.1, scores 0.3-0.9 (FP 0.1-0.5).
+//   revisit: 660 frames (22 s), Kinect-like depth; detections: box jitter 2 px, miss 0.08,
+//         false positives 0.3 per frame, class flips 0.05, scores 0.4-0.92 (FP 0.1-0.45).
 SynthOptions PresetOptions(Preset preset);
 
 // TUM fr1 intrinsics (fx 517.3, fy 516.5, cx 318.6, cy 255.3 at 640x480) scaled to the

@@ -28,6 +28,11 @@ struct RenderOptions {
   int threads = 1;  // row bands are split over this many std::threads
   DepthNoiseOptions depth_noise;
   uint64_t noise_seed = 0;  // seed of the depth noise; combine the frame index into it
+  // Contrast kept by the texture of the non-object surfaces (room and table): the albedo
+  // is mean + surface_texture * (textured - mean), mean = the surface's mean albedo. 1 =
+  // full texture (the default; images are then exactly as without this option), 0 = flat.
+  // Objects always keep their texture. The revisit preset's texture loss sets it per frame.
+  double surface_texture = 1.0;
 };
 
 struct RenderedFrame {
