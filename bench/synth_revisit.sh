@@ -10,7 +10,10 @@
 # Sequences go to OUT/seq/revisit_sN and OUT/seq/revisit_starved_sN (kept when present, so
 # a second call only reruns the bench); the runs to OUT/runs (real_table.sh's layout, one
 # run per sequence and mode, --perturb none). --with-real adds the real sequences of
-# $VOOM_DATA_DIR (otherwise they are skipped). Prints and writes OUT/revisit_table.md.
+# $VOOM_DATA_DIR (otherwise they are skipped). Prints and writes OUT/revisit_table.md:
+# per kind and mode the ATE RMSE (all frames, voom eval) and the revisit error (RMSE of the
+# positions of t >= 21 s, back on phase A's loop, with the estimate aligned on phase A's
+# frames t < 4 s only: the drift the revisit leaves), median (min-max) over the seeds.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VOOM="${VOOM:-$ROOT/build/voom}"
@@ -67,10 +70,55 @@ if [[ $TABLE_ONLY -eq 0 ]]; then
     "${SEQS[@]}" "${extra[@]}" >/dev/null
 fi
 
-python3 - "$OUT" <<'PY'
+# numpy for the revisit error (Debian's python3-numpy; /usr/bin/python3 has it).
+PY3=python3
+python3 -c "import numpy" 2>/dev/null || PY3=/usr/bin/python3
+"$PY3" - "$OUT" <<'PY'
 import glob, json, os, re, statistics, sys
 out = sys.argv[1]
 rows = [json.load(open(f)) for f in sorted(glob.glob(os.path.join(out, "runs", "*", "result.json")))]
+
+def revisit_error(r):
+    """RMSE (m) of the camera positions of phase C's end (t >= 21 s, back on phase A's loop) once the
+    estimate is aligned to the ground truth on phase A (t < 4 s) alone: how far from where it was
+    the camera believes it is when it comes back (drift left after the revisit). None if unknown."""
+    try:
+        import numpy as np
+    except ImportError:
+        return None
+    def load(path):
+        d = {}
+        for line in open(path):
+            if line.startswith("#") or not line.strip():
+                continue
+            v = [float(x) for x in line.split()]
+            d[round(v[0], 4)] = v[1:4]
+        return d
+    gt_path = os.path.join(out, "seq", r["sequence"], "groundtruth.txt")
+    est_path = os.path.join(out, "runs", f"{r['sequence']}__{r['mode']}__{r['perturbation']}", "run", "trajectory.txt")
+    if r["status"] != 0 or not os.path.exists(gt_path) or not os.path.exists(est_path):
+        return None
+    gt, est = load(gt_path), load(est_path)
+    ts = sorted(set(gt) & set(est))
+    if not ts:
+        return None
+    t0 = min(gt)
+    a = [t for t in ts if t - t0 < 4.0]
+    c = [t for t in ts if t - t0 >= 21.0]
+    if len(a) < 10 or not c:
+        return None
+    G, E = np.array([gt[t] for t in a]), np.array([est[t] for t in a])
+    mg, me = G.mean(0), E.mean(0)
+    u, _, vt = np.linalg.svd((E - me).T @ (G - mg))
+    d = np.eye(3)
+    d[2, 2] = np.sign(np.linalg.det(vt.T @ u.T))
+    rot = vt.T @ d @ u.T
+    Gc, Ec = np.array([gt[t] for t in c]), np.array([est[t] for t in c])
+    err = np.linalg.norm((rot @ (Ec - me).T).T + mg - Gc, axis=1)
+    return float(np.sqrt((err ** 2).mean()))
+
+for r in rows:
+    r["revisit_error"] = revisit_error(r)
 order = ["points", "off", "odometry", "mapping", "A", "full", "default"]
 label = {"points": "points only", "odometry": "O", "mapping": "M", "A": "A", "full": "F", "off": "off",
          "default": "default"}
@@ -86,7 +134,7 @@ for kind in sorted(groups):
               "lost frames max; object-guided matches and their median age in keyframes, median over runs):", "",
               "| | " + " | ".join(label[m] for m in modes) + " |", "|---" * (len(modes) + 1) + "|"]
     med = {}
-    cells, lost, ages, ratio = [], [], [], []
+    cells, lost, ages, ratio, rev, rev_ratio, rev_med = [], [], [], [], [], [], {}
     for m in modes:
         ok = [r for r in groups[kind][m] if r["status"] == 0]
         ate = [r["ate_rmse"] for r in ok]
@@ -95,20 +143,28 @@ for kind in sorted(groups):
         cells.append((f"{med[m]:.4f} ({min(ate):.4f}-{max(ate):.4f})" if ate else "-") +
                      (f", {failed} failed" if failed else ""))
         lost.append(str(max((r["lost"] for r in ok), default=0)))
+        e = [r["revisit_error"] for r in ok if r.get("revisit_error") is not None]
+        rev_med[m] = statistics.median(e) if e else None
+        rev.append(f"{rev_med[m]:.4f} ({min(e):.4f}-{max(e):.4f})" if e else "-")
         g = [r["guided"] for r in ok if r.get("guided", {}).get("matches")]
         ages.append(f"{statistics.median(x['matches'] for x in g):.0f} / "
                     f"{statistics.median(x['median_age_keyframes'] for x in g):.0f}" if g else "-")
     for m in modes:
         ratio.append(f"{med[m] / med['points']:.2f}" if med.get(m) and med.get("points") else "-")
+        rev_ratio.append(f"{rev_med[m] / rev_med['points']:.2f}" if rev_med.get(m) and rev_med.get("points") else "-")
     lines += ["| ATE | " + " | ".join(cells) + " |", "| / points only | " + " | ".join(ratio) + " |",
+              "| revisit error | " + " | ".join(rev) + " |", "| / points only | " + " | ".join(rev_ratio) + " |",
               "| lost (max) | " + " | ".join(lost) + " |", "| guided matches / age | " + " | ".join(ages) + " |", ""]
     seqs = sorted({r["sequence"] for v in groups[kind].values() for r in v})
-    lines += ["| sequence | " + " | ".join(label[m] for m in modes) + " |", "|---" * (len(modes) + 1) + "|"]
+    lines += ["Per sequence, ATE RMSE / revisit error (m):", "",
+              "| sequence | " + " | ".join(label[m] for m in modes) + " |", "|---" * (len(modes) + 1) + "|"]
     for s in seqs:
         row = []
         for m in modes:
             r = [x for x in groups[kind][m] if x["sequence"] == s]
-            row.append(f"{r[0]['ate_rmse']:.4f}" + (f" ({r[0]['lost']} lost)" if r[0]["lost"] else "")
+            row.append(f"{r[0]['ate_rmse']:.4f}" +
+                       (f" / {r[0]['revisit_error']:.4f}" if r[0].get("revisit_error") is not None else "") +
+                       (f" ({r[0]['lost']} lost)" if r[0]["lost"] else "")
                        if r and r[0]["status"] == 0 else "fail")
         lines.append(f"| {s} | " + " | ".join(row) + " |")
     lines.append("")

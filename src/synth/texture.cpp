@@ -251,7 +251,7 @@ Eigen::Vector3f MeanAlbedo(const Primitive& primitive, int face, float footprint
   const int axis = plane ? 2 : face / 2;
   const double sign = plane || (face & 1) ? 1.0 : -1.0;
   const Eigen::Vector3d half = plane ? Eigen::Vector3d(3.0, 3.0, 0.0) : primitive.half_size;
-  const int samples = plane ? 64 : 32;
+  const int samples = plane ? 48 : 16;
   const int a = (axis + 1) % 3, b = (axis + 2) % 3;
   Eigen::Vector3d n = Eigen::Vector3d::Zero();
   n[axis] = sign;

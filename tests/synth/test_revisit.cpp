@@ -9,10 +9,16 @@
 #include <cstdio>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <set>
+#include <sstream>
 #include <vector>
 
+#include "support/test_support.h"
 #include "voom/core/error.h"
+#include "voom/io/tum_sequence.h"
 #include "voom/synth/generator.h"
 
 namespace voom::synth {
@@ -295,6 +301,49 @@ TEST(SynthRevisit, PathIsDeterministicPerSeed) {
   // Another seed shakes the hand differently, by centimetres.
   EXPECT_GT(diff, 1e-3);
   EXPECT_LT(diff, 0.15);
+}
+
+// The generator applies the schedule: at 2 frames/s (the path is a function of time) the
+// whole preset is 48 small frames; phases A and B are rendered with full texture, the end
+// of phase C with the residual contrast, and a second run gives the same bytes.
+TEST(SynthRevisit, GeneratorLosesTextureInPhaseCOnlyAndIsDeterministic) {
+  auto generate = [](const std::string& out) {
+    SynthOptions o = PresetOptions(Preset::kRevisit);
+    o.out_dir = out;
+    o.fps = 2.0;
+    o.frames = 48;
+    o.width = 160;
+    o.height = 120;
+    o.seed = 3;
+    o.texture_loss = true;
+    o.threads = 2;
+    GenerateSequence(o);
+    return o;
+  };
+  const std::string a = test::TempDir("revisit_a"), b = test::TempDir("revisit_b");
+  const SynthOptions options = generate(a);
+  generate(b);
+  const TumSequence sequence = TumSequence::Open(a);
+  ASSERT_EQ(sequence.size(), 48u);
+  const SynthSetup setup = BuildSynthSetup(Preset::kRevisit, 3, 48, 160, 120, 2.0);
+  auto read_file = [](const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+  };
+  for (int i : {2, 20, 36, 38, 42, 47}) {  // 1 s, 10 s (B), 18 s, 19 s (fading), 21 s, 23.5 s
+    RenderOptions render;
+    render.surface_texture = 1.0 - RevisitTextureLoss(i / 2.0) * (1.0 - options.texture_residual);
+    const RenderedFrame expected =
+        RenderFrame(setup.scene, setup.camera, setup.trajectory[i].world_from_cam, render);
+    const cv::Mat color = cv::imread(sequence.RgbPath(i), cv::IMREAD_UNCHANGED);
+    EXPECT_EQ(cv::norm(color, expected.color, cv::NORM_INF), 0) << i;
+    EXPECT_EQ(render.surface_texture == 1.0, i / 2.0 < 18.5) << i;
+    EXPECT_EQ(read_file(sequence.RgbPath(i)), read_file(b + "/rgb/" + std::filesystem::path(sequence.RgbPath(i)).filename().string())) << i;
+  }
+  EXPECT_EQ(read_file(a + "/detections.json"), read_file(b + "/detections.json"));
+  EXPECT_EQ(read_file(a + "/groundtruth.txt"), read_file(b + "/groundtruth.txt"));
 }
 
 }  // namespace

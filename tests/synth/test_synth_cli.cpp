@@ -143,6 +143,8 @@ TEST(SynthCli, BadArgumentsFailWithAMessage) {
       {"synth --out " + out + " --width 4", "--width"},
       {"synth --frames 3", "--out"},
       {"synth --out " + out + " --frames abc", "abc"},
+      {"synth --out " + out + " --texture-loss", "--texture-loss"},
+      {"synth --out " + out + " --preset revisit --texture-loss --texture-residual 2", "--texture-residual"},
   };
   for (const Case& c : cases) {
     const auto result = test::RunVoom(c.args);
