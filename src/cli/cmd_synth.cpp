@@ -1,4 +1,5 @@
 // `voom synth`: writes a synthetic RGB-D sequence with ground truth and detections.
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -17,6 +18,7 @@ struct SynthArgs {
   uint64_t seed = 1;
   int width = 640, height = 480;
   int threads = 0;
+  double fps = 30.0;
   double box_jitter = 0, miss_rate = 0, false_positives = 0, class_flip = 0;
   int class_flip_run = 1;
   double score_min = 0, score_max = 0, fp_score_min = 0, fp_score_max = 0;
@@ -40,20 +42,23 @@ void AddSynthCommand(CLI::App& app, CommandAction& action) {
       "  hard: 900 frames, orbit around the desk with stronger shake, Kinect-like depth noise;\n"
       "        box jitter 3 px, miss rate 0.15, 0.8 false positives/frame, class flips 0.1,\n"
       "        scores 0.3-0.9 (FP 0.1-0.5)\n"
-      "  revisit: 660 frames (22 s): 4 s at the desk, a full turn of the view over the walls\n"
-      "        (no object in view for ~9 s, up to ~37 deg/s), back to the first views of the desk;\n"
+      "  revisit: 720 frames (24 s): 4 s at the desk, one full turn of the view over the walls\n"
+      "        (no object in view for ~8 s, up to ~47 deg/s), back to the first views of the desk;\n"
       "        Kinect-like depth noise; box jitter 2 px, miss rate 0.08, 0.3 false positives/frame,\n"
       "        class flips 0.05, scores 0.4-0.92 (FP 0.1-0.45).\n"
-      "        --texture-loss: once the desk is back in view (16.5-17.5 s) the room and table fade\n"
+      "        --texture-loss: once the desk is back in view (18.5-19.5 s) the room and table fade\n"
       "        to their mean colour (--texture-residual of the contrast left), objects keep theirs");
   sub->add_option("--out", args->out, "Output sequence folder")->required();
   sub->add_option("--preset", args->preset, "easy | hard | revisit")->default_val("easy");
-  auto* frames = sub->add_option("--frames", args->frames, "Number of frames (default: preset's)");
+  auto* frames = sub->add_option("--frames", args->frames, "Number of frames (default: the preset's duration)");
   sub->add_option("--seed", args->seed, "Random seed (scene jitter, textures, hand shake, noise)")
       ->default_val(1);
   sub->add_option("--width", args->width, "Image width (intrinsics scale with it)")->default_val(640);
   sub->add_option("--height", args->height, "Image height")->default_val(480);
   sub->add_option("--threads", args->threads, "Ray-casting threads (0 = all cores)")->default_val(0);
+  sub->add_option("--fps", args->fps, "Frame rate; the path is a function of time, so a lower rate samples the "
+                                      "same path with fewer frames (default 30)")
+      ->default_val(30.0);
   auto* jitter = sub->add_option("--box-jitter", args->box_jitter, "Box edge noise sigma, px");
   auto* miss = sub->add_option("--miss-rate", args->miss_rate, "Probability of missing a visible object");
   auto* fp = sub->add_option("--false-positives", args->false_positives, "Mean false positives per frame");
@@ -81,11 +86,16 @@ void AddSynthCommand(CLI::App& app, CommandAction& action) {
     action = [args, frames, jitter, miss, fp, flip, smin, smax, fmin, fmax, pixels] {
       synth::SynthOptions options = synth::PresetOptions(synth::ParsePreset(args->preset));
       options.out_dir = args->out;
-      if (frames->count()) options.frames = args->frames;
+      if (frames->count()) {
+        options.frames = args->frames;
+      } else {
+        options.frames = int(std::lround(options.frames * args->fps / options.fps));  // the preset's duration
+      }
       options.seed = args->seed;
       options.width = args->width;
       options.height = args->height;
       options.threads = args->threads;
+      options.fps = args->fps;
       if (jitter->count()) options.detection.box_jitter_px = args->box_jitter;
       if (miss->count()) options.detection.miss_rate = args->miss_rate;
       if (fp->count()) options.detection.false_positives = args->false_positives;

@@ -137,41 +137,17 @@ Rigid3 CameraPose(Preset preset, uint64_t seed, double t) {
   // function and costs ~1 us.
   const ShakeSet shake = MakeShakes(preset, seed);
   Eigen::Vector3d eye, target;
-  if (preset == Preset::kRevisit) {
-    // A slow version of the easy loop in front of the desk all along (it keeps the camera
-    // moving), plus one full turn of the look direction about the vertical: the camera
-    // looks at the desk, turns left over the -x wall, the -y wall behind it and the +x
-    // wall, and comes back to the desk, turning on through new walls instead of retracing.
-    // Meanwhile the eye walks a circle of radius kWalk that starts and ends at the loop,
-    // leaning towards where it looks (so the walls stay within ~1-3 m).
-    const double w = kTwoPi / kEasyPeriod;
-    const double azimuth = -kHalfPi + 0.12 * std::sin(w * t);
-    const double radius = 1.45 + 0.12 * std::cos(w * t);
-    const double height = 1.30 + 0.05 * std::sin(2 * w * t);
-    eye = {radius * std::cos(azimuth), radius * std::sin(azimuth), height};
-    target = {0.08 * std::sin(w * t), 0.05 * std::cos(w * t), 0.82};
-    for (int i = 0; i < 3; ++i) {
-      eye[i] += shake.position[i](t);
-      target[i] += shake.target[i](t);
-    }
-    const double psi = kTwoPi * RevisitTurn(t);
-    const Eigen::Matrix3d turn = Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    constexpr double kWalk = 0.30;  // m
-    const Eigen::Vector3d look = turn * (target - eye);
-    // Look direction at psi is about R(psi) e_y (the loop faces +y): walk kWalk (R(psi) - I) e_y.
-    eye += kWalk * (turn * Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitY());
-    target = eye + look;
-    return Rigid3(LookAt(eye, target, shake.roll(t)), eye);
-  }
-  if (preset == Preset::kEasy) {
+  if (preset != Preset::kHard) {
     // Loop in (azimuth, distance): along-track and radial speeds are in quadrature, so the
-    // speed stays within ~0.3-0.6 m/s instead of stopping at turning points.
+    // speed stays within ~0.3-0.6 m/s instead of stopping at turning points. Revisit: a
+    // slower, smaller loop (it keeps the camera moving; the turn below does the rest).
+    const bool easy = preset == Preset::kEasy;
     const double w = kTwoPi / kEasyPeriod;
-    const double azimuth = -kHalfPi + 0.30 * std::sin(w * t);
-    const double radius = 1.5 + 0.4 * std::cos(w * t);
-    const double height = 1.30 + 0.08 * std::sin(2 * w * t);
+    const double azimuth = -kHalfPi + (easy ? 0.30 : 0.12) * std::sin(w * t);
+    const double radius = (easy ? 1.5 : 1.45) + (easy ? 0.4 : 0.12) * std::cos(w * t);
+    const double height = 1.30 + (easy ? 0.08 : 0.05) * std::sin(2 * w * t);
     eye = {radius * std::cos(azimuth), radius * std::sin(azimuth), height};
-    target = {0.10 * std::sin(w * t), 0.05 * std::cos(w * t), 0.82};
+    target = {(easy ? 0.10 : 0.08) * std::sin(w * t), 0.05 * std::cos(w * t), 0.82};
   } else {
     const double period = kTwoPi / kHardOrbitRate;
     const double w = kTwoPi / period;
@@ -185,6 +161,20 @@ Rigid3 CameraPose(Preset preset, uint64_t seed, double t) {
   for (int i = 0; i < 3; ++i) {
     eye[i] += shake.position[i](t);
     target[i] += shake.target[i](t);
+  }
+  if (preset == Preset::kRevisit) {
+    // One full turn of the look direction about the vertical: the camera looks at the
+    // desk, turns left over the -x wall, the -y wall behind it and the +x wall, and comes
+    // back to the desk, turning on through new walls instead of retracing. Meanwhile the
+    // eye walks a circle of radius kWalk that starts and ends on the loop, leaning towards
+    // where it looks (so the walls stay within ~0.7-3 m).
+    const double psi = kTwoPi * RevisitTurn(t);
+    const Eigen::Matrix3d turn = Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    constexpr double kWalk = 0.30;  // m
+    const Eigen::Vector3d look = turn * (target - eye);
+    // Look direction at psi is about R(psi) e_y (the loop faces +y): walk kWalk (R(psi) - I) e_y.
+    eye += kWalk * (turn * Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitY());
+    target = eye + look;
   }
   return Rigid3(LookAt(eye, target, shake.roll(t)), eye);
 }

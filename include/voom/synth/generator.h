@@ -18,7 +18,7 @@ namespace voom::synth {
 struct SynthOptions {
   std::string out_dir;
   Preset preset = Preset::kEasy;
-  int frames = 300;  // easy 300 (10 s), hard 900 (30 s), revisit 660 (22 s)
+  int frames = 300;  // easy 300 (10 s), hard 900 (30 s), revisit 720 (24 s)
   uint64_t seed = 1;
   int width = 640, height = 480;
   int threads = 0;  // 0 = std::thread::hardware_concurrency()
@@ -38,7 +38,7 @@ struct SynthOptions {
 //         positives 0.1 per frame, class flips 0.02, scores 0.5-0.95 (FP 0.1-0.4).
 //   hard: 900 frames, Kinect-like depth; detections: box jitter 3 px, miss 0.15, false
 //         positives 0.8 per frame, class flips 0.1, scores 0.3-0.9 (FP 0.1-0.5).
-//   revisit: 660 frames (22 s), Kinect-like depth; detections: box jitter 2 px, miss 0.08,
+//   revisit: 720 frames (24 s), Kinect-like depth; detections: box jitter 2 px, miss 0.08,
 //         false positives 0.3 per frame, class flips 0.05, scores 0.4-0.92 (FP 0.1-0.45).
 SynthOptions PresetOptions(Preset preset);
 
