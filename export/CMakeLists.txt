@@ -5,7 +5,7 @@
 # PCL's io component lists VTK as optional; finding VTK drags in Qt and MPI (which fails
 # here: MPI wants the C language) and we use none of PCL's VTK-based I/O.
 set(CMAKE_DISABLE_FIND_PACKAGE_VTK TRUE)
-find_package(PCL 1.10 REQUIRED COMPONENTS common io filters)
+find_package(PCL 1.10 REQUIRED COMPONENTS common io filters kdtree search features registration)
 unset(CMAKE_DISABLE_FIND_PACKAGE_VTK)
 find_package(octomap REQUIRED)
 find_package(Open3D REQUIRED)
@@ -16,4 +16,5 @@ target_include_directories(voom_export SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OCTO
 target_compile_definitions(voom_export PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(voom_export PRIVATE
   ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES} ${PCL_FILTERS_LIBRARIES}
+  ${PCL_KDTREE_LIBRARIES} ${PCL_SEARCH_LIBRARIES} ${PCL_FEATURES_LIBRARIES} ${PCL_REGISTRATION_LIBRARIES}
   ${OCTOMAP_LIBRARIES} Open3D::Open3D OpenMP::OpenMP_CXX)

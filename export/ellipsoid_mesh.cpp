@@ -7,6 +7,7 @@
 #include <map>
 
 #include "voom/core/atomic_file.h"
+#include "voom/core/binary_io.h"
 #include "voom/core/coco.h"
 #include "voom/core/error.h"
 #include "voom/objects/ellipsoid.h"
@@ -64,14 +65,6 @@ std::string Underscored(std::string name) {
 }
 
 std::string MaterialName(int category) { return "category_" + Underscored(CocoName(category)); }
-
-template <typename T>
-void PutLittleEndian(std::ostream& out, T value) {
-  // x86 and ARM Linux are little endian; PLY binary_little_endian matches memory order.
-  char bytes[sizeof(T)];
-  std::memcpy(bytes, &value, sizeof(T));
-  out.write(bytes, sizeof(T));
-}
 
 }  // namespace
 

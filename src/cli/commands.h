@@ -15,5 +15,6 @@ void AddExportCommand(CLI::App& app, CommandAction& action);
 void AddRenderCommand(CLI::App& app, CommandAction& action);
 void AddEvalCommand(CLI::App& app, CommandAction& action);
 void AddSynthCommand(CLI::App& app, CommandAction& action);
+void AddCompareCommand(CLI::App& app, CommandAction& action);
 
 }  // namespace voom::cli

@@ -1,5 +1,5 @@
 // voom: RGB-D object SLAM and map export. One binary, subcommands run / export /
-// render / eval / synth. Library errors arrive as voom::Error and leave as one message
+// render / eval / synth / compare. Library errors arrive as voom::Error and leave as one message
 // on stderr and a non-zero exit code.
 #include <cstdio>
 #include <exception>
@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   voom::cli::AddRenderCommand(app, action);
   voom::cli::AddEvalCommand(app, action);
   voom::cli::AddSynthCommand(app, action);
+  voom::cli::AddCompareCommand(app, action);
   spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
   spdlog::cfg::load_env_levels();  // SPDLOG_LEVEL=debug shows per-frame tracking details
   try {

@@ -3,44 +3,18 @@
 // bounding boxes, Chamfer and Hausdorff distances between vertex sets, each against a
 // stated tolerance, with a readable report of what differs.
 //
-//   d(x, B)   = distance from x to its nearest point of B (exact, voxel-hash search)
+// The distances are voom compare's (voom/export/compare.h, PCL KD-tree):
+//   d(x, B)   = distance from x to its nearest point of B
 //   Chamfer   = (mean_{a in A} d(a, B) + mean_{b in B} d(b, A)) / 2
 //   Hausdorff = max(max_{a in A} d(a, B), max_{b in B} d(b, A))
 #include <cstddef>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
 namespace voom::test {
-
-// Exact nearest-neighbour distances to a fixed point set through a uniform voxel hash:
-// rings of cells are searched outwards until no closer point can exist.
-class NearestNeighbour {
- public:
-  NearestNeighbour(const std::vector<Eigen::Vector3d>& points, double cell_size);
-  // Distance to the nearest point; +inf for an empty set.
-  double Distance(const Eigen::Vector3d& query) const;
-  size_t size() const { return points_.size(); }
-
- private:
-  struct KeyHash {
-    size_t operator()(const Eigen::Vector3i& k) const {
-      return size_t(k.x()) * 73856093u ^ size_t(k.y()) * 19349663u ^ size_t(k.z()) * 83492791u;
-    }
-  };
-  struct KeyEqual {
-    bool operator()(const Eigen::Vector3i& a, const Eigen::Vector3i& b) const { return a == b; }
-  };
-  Eigen::Vector3i Key(const Eigen::Vector3d& p) const;
-
-  std::vector<Eigen::Vector3d> points_;
-  double cell_;
-  int max_ring_ = 0;
-  std::unordered_map<Eigen::Vector3i, std::vector<int>, KeyHash, KeyEqual> cells_;
-};
 
 struct GeometryTolerance {
   double count_relative = 0.02;  // |n_a - n_b| / n_b

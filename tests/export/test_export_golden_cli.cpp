@@ -1,5 +1,6 @@
 // Golden outputs (tests/golden/export/, small fixed scene), the comparison helper itself,
 // and the `voom export` command line.
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <random>
@@ -7,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "export/geometry_compare.h"
+#include "voom/export/compare.h"
 #include "export/synthetic_room.h"
 #include "support/test_support.h"
 #include "voom/export/export.h"
@@ -22,15 +24,16 @@ TEST(GeometryCompare, NearestNeighbourIsExact) {
   std::uniform_real_distribution<double> u(-1, 1);
   std::vector<Eigen::Vector3d> points(500);
   for (auto& p : points) p = {u(rng), 0.3 * u(rng), 2 * u(rng)};
-  for (double cell : {0.01, 0.1, 1.0}) {
-    const NearestNeighbour nn(points, cell);
-    for (int i = 0; i < 200; ++i) {
-      const Eigen::Vector3d q(3 * u(rng), 3 * u(rng), 3 * u(rng));
-      double brute = 1e9;
-      for (const auto& p : points) brute = std::min(brute, (p - q).norm());
-      ASSERT_NEAR(nn.Distance(q), brute, 1e-12) << "cell " << cell;
-    }
+  const NearestNeighbourIndex nn(points);
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Vector3d q(3 * u(rng), 3 * u(rng), 3 * u(rng));
+    double brute = 1e9;
+    for (const auto& p : points) brute = std::min(brute, (p - q).norm());
+    // The KD-tree searches in float; the distance is recomputed in double from the
+    // neighbour found, so only a near-tie could pick another point.
+    ASSERT_NEAR(nn.Distance(q), brute, 1e-6);
   }
+  EXPECT_TRUE(std::isinf(NearestNeighbourIndex({}).Distance({0, 0, 0})));
 }
 
 TEST(GeometryCompare, ReportsWhatDiffers) {

@@ -14,6 +14,7 @@
 #include "export/synthetic_room.h"
 #include "support/test_support.h"
 #include "voom/core/error.h"
+#include "voom/export/compare.h"
 #include "voom/export/ellipsoid_mesh.h"
 #include "voom/export/export.h"
 #include "voom/export/keyframe_depth.h"
@@ -135,7 +136,7 @@ TEST_F(ExportSynthetic, DenseCloudCoversWhatTheKeyframesSaw) {
   const CloudData cloud = ReadPointCloudFile(Out("dense.pcd"));
   std::vector<Eigen::Vector3d> points;
   for (const auto& p : cloud.points) points.push_back(p.cast<double>());
-  const NearestNeighbour nn(points, 0.02);
+  const NearestNeighbourIndex nn(points);
   size_t covered = 0;
   const auto samples = SurfaceSamples();
   for (const Eigen::Vector3d& s : samples) covered += nn.Distance(s) < 0.02;
@@ -333,7 +334,7 @@ TEST_F(ExportSynthetic, TsdfMeshLiesOnTheScene) {
   // TSDF voxel 0.01 m: within 1.5 voxels at the median, and no far-off surface.
   EXPECT_LT(Quantile(distance, 0.5), 0.015);
   EXPECT_LT(Quantile(distance, 0.99), 0.04);
-  const NearestNeighbour nn(mesh.vertices, 0.02);
+  const NearestNeighbourIndex nn(mesh.vertices);
   size_t covered = 0;
   const auto samples = SurfaceSamples();
   for (const Eigen::Vector3d& s : samples) covered += nn.Distance(s) < 0.02;
