@@ -7,6 +7,9 @@
 set(CMAKE_DISABLE_FIND_PACKAGE_VTK TRUE)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io filters kdtree search features registration)
 unset(CMAKE_DISABLE_FIND_PACKAGE_VTK)
+# voom compare searches FLANN's KD-tree (PCL's backend) directly; FLANN's headers call
+# into lz4 (index serialisation), which PCL's targets do not put on the link line.
+find_library(VOOM_LZ4_LIBRARY lz4 REQUIRED)
 find_package(octomap REQUIRED)
 find_package(Open3D REQUIRED)
 # Open3D and OctoMap parallelise with OpenMP; export sets their thread count.
@@ -17,4 +20,4 @@ target_compile_definitions(voom_export PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(voom_export PRIVATE
   ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES} ${PCL_FILTERS_LIBRARIES}
   ${PCL_KDTREE_LIBRARIES} ${PCL_SEARCH_LIBRARIES} ${PCL_FEATURES_LIBRARIES} ${PCL_REGISTRATION_LIBRARIES}
-  ${OCTOMAP_LIBRARIES} Open3D::Open3D OpenMP::OpenMP_CXX)
+  ${VOOM_LZ4_LIBRARY} ${OCTOMAP_LIBRARIES} Open3D::Open3D OpenMP::OpenMP_CXX)

@@ -3,11 +3,14 @@
 #include "voom/export/compare.h"
 
 #include <pcl/features/normal_3d.h>
-#include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/icp.h>
 #include <pcl/search/kdtree.h>
+
+#include <flann/algorithms/dist.h>
+#include <flann/algorithms/kdtree_single_index.h>
+#include <flann/util/result_set.h>
 
 #include <algorithm>
 #include <cctype>
@@ -160,39 +163,113 @@ pcl::PointCloud<pcl::PointNormal>::Ptr WithNormals(const std::vector<Eigen::Vect
   return out;
 }
 
+// FLANN's single KD-tree (exact search; the tree under PCL's KdTreeFLANN), searched
+// through findNeighbors with a result set per query: PCL's per-query wrapper allocates a
+// vector and enters an OpenMP region on every call, which cost half the time of a
+// million-point comparison.
+class FloatTree {
+ public:
+  explicit FloatTree(const std::vector<Eigen::Vector3d>& points) : data_(3 * points.size()) {
+    for (size_t i = 0; i < points.size(); ++i)
+      for (int d = 0; d < 3; ++d) data_[3 * i + size_t(d)] = float(points[i][d]);
+    if (points.empty()) return;
+    tree_ = std::make_unique<Tree>(flann::Matrix<float>(data_.data(), points.size(), 3),
+                                   flann::KDTreeSingleIndexParams(10, /*reorder=*/true));
+    tree_->buildIndex();
+  }
+  bool empty() const { return !tree_; }
+  // Index of the nearest point; -1 when empty.
+  long Nearest(const Eigen::Vector3f& query) const {
+    if (!tree_) return -1;
+    flann::KNNSimpleResultSet<float> result(1);
+    tree_->findNeighbors(result, query.data(), flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, 0, false));
+    size_t index = 0;
+    float squared = 0;
+    result.copy(&index, &squared, 1, false);
+    return long(index);
+  }
+  // Every point within `radius`: indices and squared distances.
+  void WithinRadius(const Eigen::Vector3f& query, float radius, std::vector<size_t>* indices,
+                    std::vector<float>* squared) const {
+    indices->clear();
+    squared->clear();
+    if (!tree_) return;
+    flann::RadiusResultSet<float> result(radius * radius);
+    tree_->findNeighbors(result, query.data(), flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, 0, false));
+    indices->resize(result.size());
+    squared->resize(result.size());
+    if (!indices->empty()) result.copy(indices->data(), squared->data(), indices->size(), false);
+  }
+
+ private:
+  using Tree = flann::KDTreeSingleIndex<flann::L2_Simple<float>>;
+  std::vector<float> data_;
+  std::unique_ptr<Tree> tree_;
+};
+
+// Query order along a Morton (Z-order) curve over the queries' bounding box: consecutive
+// queries then walk the same KD-tree nodes, which keeps them in cache (measured: about half
+// the search time on a million surface points).
+std::vector<uint32_t> SpatialOrder(const std::vector<Eigen::Vector3d>& points) {
+  Eigen::AlignedBox3d box;
+  for (const Eigen::Vector3d& p : points)
+    if (p.allFinite()) box.extend(p);
+  std::vector<std::pair<uint64_t, uint32_t>> keys(points.size());
+  const Eigen::Vector3d scale = box.isEmpty() ? Eigen::Vector3d::Zero()
+                                              : (2097151.0 / box.sizes().array().max(1e-12)).matrix().eval();
+  const auto spread = [](uint64_t x) {  // 21 bits -> every third bit
+    x &= 0x1fffff;
+    x = (x | x << 32) & 0x1f00000000ffffULL;
+    x = (x | x << 16) & 0x1f0000ff0000ffULL;
+    x = (x | x << 8) & 0x100f00f00f00f00fULL;
+    x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
+    x = (x | x << 2) & 0x1249249249249249ULL;
+    return x;
+  };
+  for (size_t i = 0; i < points.size(); ++i) {
+    uint64_t code = 0;
+    if (points[i].allFinite()) {
+      const Eigen::Vector3d c = (points[i] - box.min()).cwiseProduct(scale);
+      code = spread(uint64_t(c.x())) | spread(uint64_t(c.y())) << 1 | spread(uint64_t(c.z())) << 2;
+    }
+    keys[i] = {code, uint32_t(i)};
+  }
+  std::sort(keys.begin(), keys.end());
+  std::vector<uint32_t> order(points.size());
+  for (size_t i = 0; i < keys.size(); ++i) order[i] = keys[i].second;
+  return order;
+}
+
 }  // namespace
 
 struct NearestNeighbourIndex::Impl {
+  explicit Impl(const std::vector<Eigen::Vector3d>& p) : points(p), tree(p) {}
   std::vector<Eigen::Vector3d> points;
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  FloatTree tree;
 };
 
 NearestNeighbourIndex::NearestNeighbourIndex(const std::vector<Eigen::Vector3d>& points)
-    : impl_(std::make_unique<Impl>()) {
-  impl_->points = points;
-  if (!points.empty()) impl_->tree.setInputCloud(ToPcl(points));
-}
+    : impl_(std::make_unique<Impl>(points)) {}
 NearestNeighbourIndex::~NearestNeighbourIndex() = default;
 NearestNeighbourIndex::NearestNeighbourIndex(NearestNeighbourIndex&&) noexcept = default;
 NearestNeighbourIndex& NearestNeighbourIndex::operator=(NearestNeighbourIndex&&) noexcept = default;
 
 size_t NearestNeighbourIndex::size() const { return impl_->points.size(); }
 
-std::vector<int> NearestNeighbourIndex::Nearest(const Eigen::Vector3d& query, int k) const {
-  std::vector<int> indices;
-  if (impl_->points.empty() || k <= 0 || !query.allFinite()) return indices;
-  std::vector<float> squared;
-  pcl::PointXYZ q;
-  q.getVector3fMap() = query.cast<float>();
-  impl_->tree.nearestKSearch(q, k, indices, squared);
-  return indices;
+double NearestNeighbourIndex::Distance(const Eigen::Vector3d& query) const {
+  if (impl_->points.empty() || !query.allFinite()) return std::numeric_limits<double>::infinity();
+  // The tree works in float; the distance to the neighbour it found is recomputed exactly.
+  return (impl_->points[size_t(impl_->tree.Nearest(query.cast<float>()))] - query).norm();
 }
 
-double NearestNeighbourIndex::Distance(const Eigen::Vector3d& query) const {
-  const std::vector<int> nearest = Nearest(query, 1);
-  if (nearest.empty()) return std::numeric_limits<double>::infinity();
-  // The tree works in float; the distance to the neighbour it found is recomputed exactly.
-  return (impl_->points[size_t(nearest.front())] - query).norm();
+std::vector<double> NearestNeighbourIndex::Distances(const std::vector<Eigen::Vector3d>& queries) const {
+  std::vector<double> distances(queries.size(), std::numeric_limits<double>::infinity());
+  if (impl_->points.empty()) return distances;
+  const std::vector<uint32_t> order = SpatialOrder(queries);
+  const long n = long(queries.size());
+#pragma omp parallel for schedule(static)
+  for (long k = 0; k < n; ++k) distances[order[size_t(k)]] = Distance(queries[order[size_t(k)]]);
+  return distances;
 }
 
 void SamplingOptions::Check() const {
@@ -317,12 +394,7 @@ double PointTriangleDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
 std::vector<double> DistancesToSurface(const std::vector<Eigen::Vector3d>& queries, const Geometry& surface) {
   std::vector<double> distances(queries.size(), std::numeric_limits<double>::infinity());
   const long n = long(queries.size());
-  if (!surface.is_mesh) {
-    const NearestNeighbourIndex index(surface.points);
-#pragma omp parallel for schedule(static)
-    for (long i = 0; i < n; ++i) distances[size_t(i)] = index.Distance(queries[size_t(i)]);
-    return distances;
-  }
+  if (!surface.is_mesh) return NearestNeighbourIndex(surface.points).Distances(queries);
   // Exact distance to the mesh. A triangle of bounding radius r (centroid to farthest
   // vertex) can only be closer than `best` when its centroid is within best + r. Triangles
   // are grouped by radius (powers of two), one KD-tree over the centroids per group, so a
@@ -334,7 +406,7 @@ std::vector<double> DistancesToSurface(const std::vector<Eigen::Vector3d>& queri
     std::vector<Eigen::Vector3d> centroids;
     std::vector<double> radius;
     double max_radius = 0;
-    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+    std::unique_ptr<FloatTree> tree;
   };
   std::map<int, Group> by_level;
   for (size_t t = 0; t < mesh.triangles.size(); ++t) {
@@ -352,7 +424,7 @@ std::vector<double> DistancesToSurface(const std::vector<Eigen::Vector3d>& queri
   }
   std::vector<Group*> groups;
   for (auto& [level, g] : by_level) {
-    g.tree.setInputCloud(ToPcl(g.centroids));
+    g.tree = std::make_unique<FloatTree>(g.centroids);
     groups.push_back(&g);
   }
   const auto triangle_distance = [&](const Eigen::Vector3d& q, int t) {
@@ -360,32 +432,30 @@ std::vector<double> DistancesToSurface(const std::vector<Eigen::Vector3d>& queri
     return PointTriangleDistance(q, mesh.vertices[size_t(tri[0])], mesh.vertices[size_t(tri[1])],
                                  mesh.vertices[size_t(tri[2])]);
   };
+  const std::vector<uint32_t> order = SpatialOrder(queries);
 #pragma omp parallel
   {
-    std::vector<int> indices;
+    std::vector<size_t> indices;
     std::vector<float> squared;
 #pragma omp for schedule(dynamic, 256)
-    for (long i = 0; i < n; ++i) {
-      const Eigen::Vector3d& q = queries[size_t(i)];
+    for (long k = 0; k < n; ++k) {
+      const size_t i = order[size_t(k)];
+      const Eigen::Vector3d& q = queries[i];
       if (!q.allFinite()) continue;
-      pcl::PointXYZ point;
-      point.getVector3fMap() = q.cast<float>();
+      const Eigen::Vector3f point = q.cast<float>();
       double best = std::numeric_limits<double>::infinity();
-      for (const Group* g : groups) {
-        if (g->tree.nearestKSearch(point, 1, indices, squared) > 0)
-          best = std::min(best, triangle_distance(q, g->triangles[size_t(indices.front())]));
-      }
+      for (const Group* g : groups) best = std::min(best, triangle_distance(q, g->triangles[size_t(g->tree->Nearest(point))]));
       for (const Group* g : groups) {
         // float search: widened by a relative 1e-5 so rounding cannot drop a candidate.
         const double search = (best + g->max_radius) * (1 + 1e-5) + 1e-6;
-        g->tree.radiusSearch(point, search, indices, squared);
-        for (size_t k = 0; k < indices.size(); ++k) {
-          const size_t j = size_t(indices[k]);
-          if (std::sqrt(double(squared[k])) - g->radius[j] - 1e-6 >= best) continue;
+        g->tree->WithinRadius(point, float(search), &indices, &squared);
+        for (size_t m = 0; m < indices.size(); ++m) {
+          const size_t j = indices[m];
+          if (std::sqrt(double(squared[m])) - g->radius[j] - 1e-6 >= best) continue;
           best = std::min(best, triangle_distance(q, g->triangles[j]));
         }
       }
-      distances[size_t(i)] = best;
+      distances[i] = best;
     }
   }
   return distances;

@@ -6,7 +6,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake pkg-config git ca-certificates
   libeigen3-dev libopencv-dev libceres-dev
-  libpcl-dev liboctomap-dev octomap-tools libopen3d-dev
+  libpcl-dev libflann-dev liblz4-dev liboctomap-dev octomap-tools libopen3d-dev
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri libgbm1
   nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libcereal-dev

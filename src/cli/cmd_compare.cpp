@@ -180,6 +180,7 @@ int RunCompare(const CompareArgs& args) {
 
   const Geometry ref = LoadGeometry(args.ref, args.sampling);
   Geometry test = LoadGeometry(args.test, args.sampling);
+  const double load_seconds = MillisecondsSince(start) / 1000.0;
   nlohmann::json json = {{"ref", GeometryJson(ref)}, {"test", GeometryJson(test)}};
   std::string text = "voom compare\n  REF  " + args.ref + ": " + GeometryText(ref) + "\n  TEST " + args.test + ": " +
                      GeometryText(test) + "\n";
@@ -208,7 +209,9 @@ int RunCompare(const CompareArgs& args) {
     text += "  TEST moved into REF's frame by ref_from_test =\n" + matrix.str();
   }
 
+  const auto compare_start = std::chrono::steady_clock::now();
   const SurfaceComparison c = CompareSurfaces(ref, test, options);
+  const double compare_seconds = MillisecondsSince(compare_start) / 1000.0;
   json["accuracy"] = StatsJson(c.accuracy);
   json["completeness"] = StatsJson(c.completeness);
   json["chamfer"] = c.chamfer;
@@ -260,7 +263,10 @@ int RunCompare(const CompareArgs& args) {
   }
   const double seconds = MillisecondsSince(start) / 1000.0;
   json["seconds"] = seconds;
-  std::snprintf(line, sizeof(line), "  %.2f s\n", seconds);
+  json["seconds_reading"] = load_seconds;
+  json["seconds_distances"] = compare_seconds;
+  std::snprintf(line, sizeof(line), "  %.2f s (reading and sampling %.2f s, distances %.2f s)\n", seconds, load_seconds,
+                compare_seconds);
   text += line;
   return Report(checks, &json, args.json, &text);
 }

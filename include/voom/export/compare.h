@@ -14,7 +14,8 @@
 //   Chamfer        (mean accuracy + mean completeness) / 2
 //   Hausdorff      max(max accuracy, max completeness)
 //
-// Nearest neighbours come from PCL's KD-tree (FLANN, exact search); distances are then
+// Nearest neighbours come from FLANN's KD-tree (exact search; the tree behind PCL's
+// KdTreeFLANN, used directly to search without per-query allocations); distances are then
 // recomputed in double precision from the neighbour found. Only Eigen and the standard
 // library appear here: PCL stays in export/compare.cpp.
 #include <array>
@@ -30,7 +31,7 @@
 
 namespace voom {
 
-// Nearest neighbours in a fixed point set (PCL KdTreeFLANN).
+// Nearest neighbours in a fixed point set (FLANN's exact single KD-tree, PCL's backend).
 class NearestNeighbourIndex {
  public:
   explicit NearestNeighbourIndex(const std::vector<Eigen::Vector3d>& points);
@@ -41,8 +42,8 @@ class NearestNeighbourIndex {
   size_t size() const;
   // Distance to the nearest point; +inf for an empty set.
   double Distance(const Eigen::Vector3d& query) const;
-  // Indices of the (at most) k nearest points, nearest first.
-  std::vector<int> Nearest(const Eigen::Vector3d& query, int k) const;
+  // Distance of every query (OpenMP-parallel); +inf for non-finite queries.
+  std::vector<double> Distances(const std::vector<Eigen::Vector3d>& queries) const;
 
  private:
   struct Impl;
