@@ -10,6 +10,7 @@
 #include "support/test_support.h"
 #include "test_scenes.h"
 #include "voom/core/coco.h"
+#include "voom/eval/image_compare.h"
 #include "voom/viewer/bitmap_font.h"
 #include "voom/viewer/ply_reader.h"
 #include "voom/viewer/snapshot.h"
@@ -35,31 +36,23 @@ void CompareWithGolden(const cv::Mat& image, const std::string& name) {
   const cv::Mat golden = cv::imread(golden_path, cv::IMREAD_COLOR);
   ASSERT_FALSE(golden.empty()) << "missing golden " << golden_path << " (regenerate: VOOM_UPDATE_GOLDEN=1)";
   ASSERT_EQ(golden.size(), image.size());
-  cv::Mat diff;
-  cv::absdiff(image, golden, diff);
-  cv::Mat max_channel(diff.rows, diff.cols, CV_8U);
-  int bad = 0;
-  for (int y = 0; y < diff.rows; ++y) {
-    for (int x = 0; x < diff.cols; ++x) {
-      const cv::Vec3b d = diff.at<cv::Vec3b>(y, x);
-      const uint8_t m = std::max({d[0], d[1], d[2]});
-      max_channel.at<uint8_t>(y, x) = m;
-      bad += m > kGoldenMaxAbsDiff;
-    }
-  }
-  const double good_fraction = 1.0 - static_cast<double>(bad) / (diff.rows * diff.cols);
+  // The metric of `voom compare A.png B.png` (voom/eval/image_compare.h).
+  ImageCompareOptions compare;
+  compare.tolerance = kGoldenMaxAbsDiff;
+  compare.min_match = kGoldenMinFraction;
+  const ImageComparison c = CompareImages(image, golden, compare);
+  const double good_fraction = c.match_fraction;
   if (good_fraction < kGoldenMinFraction) {
     const std::string dir = test::BinaryDir() + "/viewer_failures";
     fs::create_directories(dir);
     const std::string rendered_path = dir + "/" + name + "_rendered.png";
     const std::string diff_path = dir + "/" + name + "_diff.png";
-    cv::Mat amplified;
-    max_channel.convertTo(amplified, CV_8U, 16.0);
     cv::imwrite(rendered_path, image);
-    cv::imwrite(diff_path, amplified);
+    cv::imwrite(diff_path, AmplifiedDifference(c));
     ADD_FAILURE() << name << ": only " << 100.0 * good_fraction << "% of pixels within " << kGoldenMaxAbsDiff
                   << " of the golden (need " << 100.0 * kGoldenMinFraction << "%)\n  rendered: " << rendered_path
                   << "\n  diff (x16): " << diff_path << "\n  golden: " << golden_path
+                  << "\n  the same check by hand: voom compare " << golden_path << " " << rendered_path
                   << "\n  regenerate with VOOM_UPDATE_GOLDEN=1 if the change is intended";
   }
 }
