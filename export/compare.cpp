@@ -18,7 +18,6 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <map>
 #include <random>
 #include <sstream>
 #include <unordered_set>
@@ -169,40 +168,32 @@ pcl::PointCloud<pcl::PointNormal>::Ptr WithNormals(const std::vector<Eigen::Vect
 // million-point comparison.
 class FloatTree {
  public:
+  // Coordinates are stored relative to the first point: float rounding then follows the
+  // scene's size, not its distance from the origin.
   explicit FloatTree(const std::vector<Eigen::Vector3d>& points) : data_(3 * points.size()) {
-    for (size_t i = 0; i < points.size(); ++i)
-      for (int d = 0; d < 3; ++d) data_[3 * i + size_t(d)] = float(points[i][d]);
     if (points.empty()) return;
+    origin_ = points.front();
+    for (size_t i = 0; i < points.size(); ++i)
+      for (int d = 0; d < 3; ++d) data_[3 * i + size_t(d)] = float(points[i][d] - origin_[d]);
     tree_ = std::make_unique<Tree>(flann::Matrix<float>(data_.data(), points.size(), 3),
                                    flann::KDTreeSingleIndexParams(10, /*reorder=*/true));
     tree_->buildIndex();
   }
   bool empty() const { return !tree_; }
   // Index of the nearest point; -1 when empty.
-  long Nearest(const Eigen::Vector3f& query) const {
+  long Nearest(const Eigen::Vector3d& query) const {
     if (!tree_) return -1;
+    const Eigen::Vector3f q = (query - origin_).cast<float>();
     flann::KNNSimpleResultSet<float> result(1);
-    tree_->findNeighbors(result, query.data(), flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, 0, false));
+    tree_->findNeighbors(result, q.data(), flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, 0, false));
     size_t index = 0;
     float squared = 0;
     result.copy(&index, &squared, 1, false);
     return long(index);
   }
-  // Every point within `radius`: indices and squared distances.
-  void WithinRadius(const Eigen::Vector3f& query, float radius, std::vector<size_t>* indices,
-                    std::vector<float>* squared) const {
-    indices->clear();
-    squared->clear();
-    if (!tree_) return;
-    flann::RadiusResultSet<float> result(radius * radius);
-    tree_->findNeighbors(result, query.data(), flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, 0, false));
-    indices->resize(result.size());
-    squared->resize(result.size());
-    if (!indices->empty()) result.copy(indices->data(), squared->data(), indices->size(), false);
-  }
-
  private:
   using Tree = flann::KDTreeSingleIndex<flann::L2_Simple<float>>;
+  Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
   std::vector<float> data_;
   std::unique_ptr<Tree> tree_;
 };
@@ -259,7 +250,7 @@ size_t NearestNeighbourIndex::size() const { return impl_->points.size(); }
 double NearestNeighbourIndex::Distance(const Eigen::Vector3d& query) const {
   if (impl_->points.empty() || !query.allFinite()) return std::numeric_limits<double>::infinity();
   // The tree works in float; the distance to the neighbour it found is recomputed exactly.
-  return (impl_->points[size_t(impl_->tree.Nearest(query.cast<float>()))] - query).norm();
+  return (impl_->points[size_t(impl_->tree.Nearest(query))] - query).norm();
 }
 
 std::vector<double> NearestNeighbourIndex::Distances(const std::vector<Eigen::Vector3d>& queries) const {
@@ -395,68 +386,16 @@ std::vector<double> DistancesToSurface(const std::vector<Eigen::Vector3d>& queri
   std::vector<double> distances(queries.size(), std::numeric_limits<double>::infinity());
   const long n = long(queries.size());
   if (!surface.is_mesh) return NearestNeighbourIndex(surface.points).Distances(queries);
-  // Exact distance to the mesh. A triangle of bounding radius r (centroid to farthest
-  // vertex) can only be closer than `best` when its centroid is within best + r. Triangles
-  // are grouped by radius (powers of two), one KD-tree over the centroids per group, so a
-  // few large triangles (a floor as two triangles) do not widen the search among many
-  // small ones. `best` starts at the triangle of the nearest centroid of each group.
+  // The closest triangle from Open3D's BVH (float), its distance recomputed exactly.
   const TriangleMeshData& mesh = surface.mesh;
-  struct Group {
-    std::vector<int> triangles;
-    std::vector<Eigen::Vector3d> centroids;
-    std::vector<double> radius;
-    double max_radius = 0;
-    std::unique_ptr<FloatTree> tree;
-  };
-  std::map<int, Group> by_level;
-  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
-    const Eigen::Vector3i& tri = mesh.triangles[t];
-    const Eigen::Vector3d& a = mesh.vertices[size_t(tri[0])];
-    const Eigen::Vector3d& b = mesh.vertices[size_t(tri[1])];
-    const Eigen::Vector3d& c = mesh.vertices[size_t(tri[2])];
-    const Eigen::Vector3d centroid = (a + b + c) / 3;
-    const double r = std::max({(a - centroid).norm(), (b - centroid).norm(), (c - centroid).norm()});
-    Group& g = by_level[r > 0 ? std::clamp(int(std::floor(std::log2(r))), -30, 30) : -31];
-    g.triangles.push_back(int(t));
-    g.centroids.push_back(centroid);
-    g.radius.push_back(r);
-    g.max_radius = std::max(g.max_radius, r);
-  }
-  std::vector<Group*> groups;
-  for (auto& [level, g] : by_level) {
-    g.tree = std::make_unique<FloatTree>(g.centroids);
-    groups.push_back(&g);
-  }
-  const auto triangle_distance = [&](const Eigen::Vector3d& q, int t) {
+  const std::vector<long> closest = ClosestTriangles(mesh, queries);
+#pragma omp parallel for schedule(static)
+  for (long i = 0; i < n; ++i) {
+    const long t = closest[size_t(i)];
+    if (t < 0 || !queries[size_t(i)].allFinite()) continue;
     const Eigen::Vector3i& tri = mesh.triangles[size_t(t)];
-    return PointTriangleDistance(q, mesh.vertices[size_t(tri[0])], mesh.vertices[size_t(tri[1])],
-                                 mesh.vertices[size_t(tri[2])]);
-  };
-  const std::vector<uint32_t> order = SpatialOrder(queries);
-#pragma omp parallel
-  {
-    std::vector<size_t> indices;
-    std::vector<float> squared;
-#pragma omp for schedule(dynamic, 256)
-    for (long k = 0; k < n; ++k) {
-      const size_t i = order[size_t(k)];
-      const Eigen::Vector3d& q = queries[i];
-      if (!q.allFinite()) continue;
-      const Eigen::Vector3f point = q.cast<float>();
-      double best = std::numeric_limits<double>::infinity();
-      for (const Group* g : groups) best = std::min(best, triangle_distance(q, g->triangles[size_t(g->tree->Nearest(point))]));
-      for (const Group* g : groups) {
-        // float search: widened by a relative 1e-5 so rounding cannot drop a candidate.
-        const double search = (best + g->max_radius) * (1 + 1e-5) + 1e-6;
-        g->tree->WithinRadius(point, float(search), &indices, &squared);
-        for (size_t m = 0; m < indices.size(); ++m) {
-          const size_t j = indices[m];
-          if (std::sqrt(double(squared[m])) - g->radius[j] - 1e-6 >= best) continue;
-          best = std::min(best, triangle_distance(q, g->triangles[j]));
-        }
-      }
-      distances[i] = best;
-    }
+    distances[size_t(i)] = PointTriangleDistance(queries[size_t(i)], mesh.vertices[size_t(tri[0])],
+                                                 mesh.vertices[size_t(tri[1])], mesh.vertices[size_t(tri[2])]);
   }
   return distances;
 }

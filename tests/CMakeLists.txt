@@ -36,6 +36,6 @@ voom_test(map voom_map)
 voom_test(tracking voom_tracking)
 voom_test(mapping voom_mapping)
 voom_test(synth voom_synth opencv_features2d)
-voom_test(export voom_export)
+voom_test(export voom_export voom_synth)  # synth: ground-truth surfaces of the synthetic scene
 voom_test(viewer voom_viewer voom_eval)
 voom_test(cli voom_io voom_eval voom_map opencv_imgcodecs opencv_imgproc)

@@ -37,6 +37,7 @@ struct EvalArgs {
   bool no_rpe = false;
   std::string objects_gt, objects;
   std::string transform;   // 4x4 gt_from_est matrix for the objects
+  std::string write_alignment;  // writes the trajectory alignment gt_from_est as a 4x4 file
   bool no_align = false;   // the objects already share the ground truth's frame
   double min_iou = 0.0;
   bool match_category = false;
@@ -82,6 +83,13 @@ int RunEval(const EvalArgs& args) {
     ate_options.align = mode;
     const AteResult ate = ComputeAte(gt, est, ate_options);
     gt_from_est = ate.gt_from_est;
+    if (!args.write_alignment.empty()) {
+      WriteTransformFile(args.write_alignment, ate.gt_from_est,
+                         "gt_from_est of voom eval (" + std::string(AlignmentModeName(mode)) + " ATE alignment of " +
+                             args.estimate + " to " + args.groundtruth + ")");
+      text += "alignment gt_from_est written to " + args.write_alignment + "\n";
+      report["alignment_file"] = args.write_alignment;
+    }
     report["align"] = AlignmentModeName(mode);
     report["ate"] = AteToJson(ate);
     text += FormatAte(ate, mode);
@@ -162,6 +170,9 @@ void AddEvalCommand(CLI::App& app, CommandAction& action) {
   sub->add_flag("--no-rpe", args->no_rpe, "skip the relative pose error");
   sub->add_option("--objects-gt", args->objects_gt, "ground-truth objects (objects_gt.json)");
   sub->add_option("--objects", args->objects, "estimated objects (objects.json)");
+  sub->add_option("--write-alignment", args->write_alignment,
+                  "write the trajectory alignment gt_from_est as a 4x4 matrix file (for voom compare --transform or "
+                  "voom eval --transform)");
   sub->add_option("--transform", args->transform,
                   "objects: 4x4 gt_from_est matrix file (16 numbers) instead of the trajectory alignment");
   sub->add_flag("--no-align", args->no_align, "objects: compare as they are (both files in one frame)");

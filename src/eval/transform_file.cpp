@@ -2,6 +2,7 @@
 #include "voom/eval/transform_file.h"
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <iterator>
@@ -10,6 +11,7 @@
 
 #include <Eigen/SVD>
 
+#include "voom/core/atomic_file.h"
 #include "voom/core/error.h"
 
 namespace voom {
@@ -17,7 +19,11 @@ namespace voom {
 Sim3Alignment ReadTransformFile(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open the transform file");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string text, line;
+  while (std::getline(in, line)) {
+    const size_t hash = line.find('#');
+    text += (hash == std::string::npos ? line : line.substr(0, hash)) + "\n";
+  }
   for (char& c : text)
     if (c == ',' || c == '[' || c == ']' || c == ';') c = ' ';
   std::istringstream numbers(text);
@@ -47,6 +53,20 @@ Sim3Alignment ReadTransformFile(const std::string& path) {
     throw InputError(path + ": the 3x3 block is not a rotation times a scale");
   a.translation = m.topRightCorner<3, 1>();
   return a;
+}
+
+void WriteTransformFile(const std::string& path, const Sim3Alignment& alignment, const std::string& comment) {
+  const Eigen::Matrix4d m = TransformMatrix(alignment);
+  WriteFileAtomically(path, [&](std::ostream& out) {
+    out << "# " << comment << "\n";
+    char number[40];
+    for (int r = 0; r < 4; ++r) {
+      for (int c = 0; c < 4; ++c) {
+        std::snprintf(number, sizeof(number), "%.17g", m(r, c));
+        out << number << (c < 3 ? " " : "\n");
+      }
+    }
+  });
 }
 
 Eigen::Matrix4d TransformMatrix(const Sim3Alignment& alignment) {

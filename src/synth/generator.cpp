@@ -16,6 +16,7 @@
 #include "voom/core/progress.h"
 #include "voom/core/timing.h"
 #include "voom/io/object_file.h"
+#include "voom/synth/scene_mesh.h"
 
 namespace voom::synth {
 
@@ -157,6 +158,15 @@ SynthReport GenerateSequence(const SynthOptions& options) {
   std::vector<double> render_ms, write_ms;
   std::future<double> pending_write;
 
+  // The true surface, and the part of it the camera sees within voom export's default
+  // depth range (0.3-4 m), against which dense products are measured (voom compare).
+  // Visibility is decided per triangle, so the seen mesh uses 2 cm cells; the full mesh
+  // keeps flat faces coarse (the distances to it are exact either way).
+  const SceneMesh scene_mesh = BuildSceneMesh(setup.scene, RoomBounds(), CoarseSceneMeshOptions());
+  const SceneMesh fine_mesh = BuildSceneMesh(setup.scene, RoomBounds());
+  constexpr double kSeenMinDepth = 0.3, kSeenMaxDepth = 4.0;
+  SeenTriangles seen(fine_mesh, kSeenMinDepth, kSeenMaxDepth);
+
   Progress progress("synth", size_t(options.frames));
   for (int i = 0; i < options.frames; ++i) {
     const StampedPose& stamped = setup.trajectory[i];
@@ -180,7 +190,12 @@ SynthReport GenerateSequence(const SynthOptions& options) {
     if (pending_write.valid()) write_ms.push_back(pending_write.get());
     cv::Mat depth16 = DepthToU16(frame.depth, config.depth_map_factor);
     cv::Mat color = frame.color;
-    pending_write = std::async(std::launch::async, [out, name, color, depth16] {
+    // The visibility test of the ground-truth surface rides along (one task at a time).
+    const cv::Mat true_depth = frame.true_depth;
+    const Rigid3 world_from_cam = stamped.world_from_cam;
+    pending_write = std::async(std::launch::async, [out, name, color, depth16, true_depth, world_from_cam, &seen,
+                                                    &setup] {
+      seen.AddView(setup.camera, world_from_cam, true_depth);
       const auto write_start = std::chrono::steady_clock::now();
       WritePng(out + "/rgb/" + name, color);
       WritePng(out + "/depth/" + name, depth16);
@@ -197,6 +212,10 @@ SynthReport GenerateSequence(const SynthOptions& options) {
   if (pending_write.valid()) write_ms.push_back(pending_write.get());
   progress.Finish();
 
+  WriteSceneMeshPly(out + "/scene_gt.ply", scene_mesh,
+                    "voom synth scene_gt: the true surface of every primitive, world frame, metres");
+  WriteSceneMeshPly(out + "/scene_gt_seen.ply", seen.SeenPart(),
+                    "voom synth scene_gt_seen: the triangles of scene_gt.ply seen by a frame at 0.3-4 m depth");
   WriteTumTrajectory(out + "/groundtruth.txt", setup.trajectory);
   config.Save(out + "/camera.yaml");
   WriteObjectFile(out + "/objects_gt.json", setup.scene.ObjectRecords(), false);

@@ -269,6 +269,7 @@ RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera, 
     }
   });
 
+  frame.true_depth = frame.depth;
   if (options.depth_noise.enabled) {
     cv::Mat noisy;
     CorruptDepth(frame.depth, incidence_cos, options.depth_noise, options.noise_seed, options.threads,

@@ -41,6 +41,12 @@ void AddGrid(const Eigen::Vector3d& corner, const Eigen::Vector3d& u, const Eige
 
 }  // namespace
 
+SceneMeshOptions CoarseSceneMeshOptions() {
+  SceneMeshOptions options;
+  options.max_edge = 0.5;
+  return options;
+}
+
 Eigen::AlignedBox3d RoomBounds(const RoomLayout& layout) {
   return Eigen::AlignedBox3d(Eigen::Vector3d(-layout.half_x, -layout.half_y, 0),
                              Eigen::Vector3d(layout.half_x, layout.half_y, layout.height));

@@ -43,7 +43,7 @@ TEST(SynthCli, WritesCompleteTumSequenceConsistentWithGroundTruth) {
   const auto result = test::RunVoom("synth --out " + out + kSmall + " --seed 3");
   ASSERT_EQ(result.exit_code, 0) << result.output;
   for (const char* name : {"rgb.txt", "depth.txt", "associations.txt", "groundtruth.txt", "camera.yaml",
-                           "objects_gt.json", "detections.json"})
+                           "objects_gt.json", "detections.json", "scene_gt.ply", "scene_gt_seen.ply"})
     EXPECT_TRUE(fs::exists(fs::path(out) / name)) << name;
 
   const TumSequence sequence = TumSequence::Open(out);
@@ -102,7 +102,7 @@ TEST(SynthCli, SameSeedSameBytesWhateverTheThreads) {
   ASSERT_EQ(test::RunVoom("synth --out " + b + common + " --threads 3").exit_code, 0);
   ASSERT_EQ(test::RunVoom("synth --out " + c + kSmall + " --preset hard --seed 12").exit_code, 0);
   const auto files_a = Snapshot(a), files_b = Snapshot(b), files_c = Snapshot(c);
-  ASSERT_EQ(files_a.size(), 2u * kFrames + 7);
+  ASSERT_EQ(files_a.size(), 2u * kFrames + 9);  // + scene_gt.ply, scene_gt_seen.ply
   ASSERT_EQ(files_a.size(), files_b.size());
   for (const auto& [name, bytes] : files_a) {
     ASSERT_TRUE(files_b.count(name)) << name;

@@ -3,9 +3,8 @@
 // reference, the Tanks and Temples measures (Knapitsch et al., SIGGRAPH 2017).
 //
 //   d(x, S)        distance from x to the surface S: to the nearest point of a cloud; to
-//                  the nearest triangle of a mesh (exact: KD-tree over the triangle
-//                  centroids, every triangle that can be closer than the first one found
-//                  is checked)
+//                  the nearest triangle of a mesh (found by Open3D's RaycastingScene, an
+//                  Embree BVH, in float; the distance to it recomputed in double)
 //   accuracy       d(t, REF) over the points t of TEST (mesh: its area samples)
 //   completeness   d(r, TEST) over the points r of REF (mesh: its area samples)
 //   precision(tau) fraction of TEST with d(t, REF) < tau
@@ -89,6 +88,12 @@ void TransformGeometry(const Eigen::Matrix4d& transform, Geometry* geometry);
 
 // Distances from every query point to `surface` (see d(x, S) above), OpenMP-parallel.
 std::vector<double> DistancesToSurface(const std::vector<Eigen::Vector3d>& queries, const Geometry& surface);
+
+// Index of the closest triangle of `mesh` for every query (-1 for an empty mesh), by
+// Open3D's RaycastingScene (Embree BVH, float coordinates relative to the first vertex).
+// Zero-area triangles are never returned (in a closed or manifold mesh their points lie on
+// their neighbours' edges).
+std::vector<long> ClosestTriangles(const TriangleMeshData& mesh, const std::vector<Eigen::Vector3d>& queries);
 
 // Exact distance from p to the triangle (a, b, c) (closest point by Voronoi regions).
 double PointTriangleDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,

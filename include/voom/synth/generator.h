@@ -65,7 +65,10 @@ struct SynthReport {
 };
 
 // Writes the sequence to options.out_dir: rgb/, depth/, groundtruth.txt, camera.yaml,
-// objects_gt.json, detections.json, then rgb.txt, depth.txt and associations.txt last
+// objects_gt.json, detections.json, scene_gt.ply (the true surface of every primitive,
+// world frame: room clipped to its walls, boxes, ellipsoids; see scene_mesh.h),
+// scene_gt_seen.ply (its triangles seen by some frame at 0.3-4 m depth), then rgb.txt,
+// depth.txt and associations.txt last
 // (stale lists are removed first, so an interrupted run never looks complete).
 // Throws ConfigError / OutputError.
 SynthReport GenerateSequence(const SynthOptions& options);

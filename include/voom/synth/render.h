@@ -34,6 +34,7 @@ struct RenderedFrame {
   cv::Mat color;      // CV_8UC3, BGR (cv::imwrite order)
   cv::Mat depth;      // CV_32F, metres along the optical axis (z); 0 = no reading
   cv::Mat instances;  // CV_8U, object id per pixel, 0 = no object
+  cv::Mat true_depth;  // CV_32F, the ray-cast depth before any noise (shares `depth` when noise is off)
 };
 
 // Renders the view of a camera without distortion (distortion coefficients are ignored).

@@ -31,6 +31,10 @@ struct SceneMeshOptions {
   int ellipsoid_stacks = 64;
 };
 
+// Flat faces in cells of up to 0.5 m: scene_gt.ply (flat faces need no finer cells for
+// exact distances).
+SceneMeshOptions CoarseSceneMeshOptions();
+
 // The interior of the default room: planes are clipped to it.
 Eigen::AlignedBox3d RoomBounds(const RoomLayout& layout = RoomLayout());
 
