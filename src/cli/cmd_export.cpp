@@ -7,6 +7,8 @@
 #include "cli/commands.h"
 #include "voom/core/error.h"
 #include "voom/export/export.h"
+#include "voom/io/trajectory.h"
+#include "voom/io/tum_sequence.h"
 #include "voom/map/map_data.h"
 
 namespace voom::cli {
@@ -16,18 +18,55 @@ namespace {
 struct ExportArgs {
   std::string map_path;
   std::string sequence;
+  std::string poses;        // TUM trajectory replacing voom's poses
+  std::string config;       // camera file of --sequence without --map
+  double max_dt = 0.02;     // pose lookup tolerance, seconds
+  int frame_step = 1;       // --sequence without --map: every N-th frame
   std::string out;
   std::string what = "all";
   ExportOptions options;
   bool quiet = false;
 };
 
+// Without --map, --sequence and --poses give a map of the sequence's frames: only the
+// products built from depth images exist then.
+std::vector<ExportProduct> ProductsWithoutMap(const std::string& what) {
+  if (what == "all") return {ExportProduct::kDense, ExportProduct::kOctomap, ExportProduct::kTsdf};
+  const std::vector<ExportProduct> products = ParseExportProducts(what);
+  for (ExportProduct p : products) {
+    if (p == ExportProduct::kSparse || p == ExportProduct::kEllipsoids)
+      throw InputError(std::string("voom export: --what ") + ExportProductName(p) +
+                       " needs a map (--map); from --sequence and --poses alone only dense, octomap and tsdf exist");
+  }
+  return products;
+}
+
 int RunExport(const ExportArgs& args) {
   // Parse everything that can be wrong on the command line before reading the map.
-  const std::vector<ExportProduct> products = ParseExportProducts(args.what);
+  const bool from_sequence = args.map_path.empty();
+  if (from_sequence && (args.sequence.empty() || args.poses.empty()))
+    throw InputError("voom export: give --map MAP, or --sequence DIR with --poses TRAJ (a dense map of every frame)");
+  if (!(args.max_dt > 0)) throw InputError("voom export: --max-dt must be positive");
+  const std::vector<ExportProduct> products = from_sequence ? ProductsWithoutMap(args.what) : ParseExportProducts(args.what);
   args.options.Check();
-  const MapData map = LoadMapFile(args.map_path);
-  map.camera.Check(args.map_path + " (the map's camera)");
+  std::vector<StampedPose> trajectory;
+  if (!args.poses.empty()) trajectory = ReadTumTrajectory(args.poses);
+  MapData map;
+  std::string source = args.map_path;
+  PoseSubstitution substitution;
+  if (from_sequence) {
+    const TumSequence sequence = TumSequence::Open(args.sequence);
+    if (sequence.size() == 0) throw InputError(args.sequence + ": the sequence has no frames");
+    const std::string config_path = args.config.empty() ? args.sequence + "/camera.yaml" : args.config;
+    const SystemConfig config = SystemConfig::Load(config_path);
+    map = MapFromSequence(sequence, config, trajectory, args.poses, args.max_dt, args.frame_step, &substitution);
+    map.camera.Check(config_path + " (the camera)");
+    source = args.sequence + " (every " + (args.frame_step == 1 ? std::string("frame") : std::to_string(args.frame_step) + "th frame") + ")";
+  } else {
+    map = LoadMapFile(args.map_path);
+    map.camera.Check(args.map_path + " (the map's camera)");
+    if (!args.poses.empty()) substitution = ReplaceKeyframePoses(trajectory, args.poses, args.max_dt, &map);
+  }
   bool needs_images = false;
   for (ExportProduct p : products) {
     needs_images |= p == ExportProduct::kDense || p == ExportProduct::kOctomap || p == ExportProduct::kTsdf;
@@ -35,8 +74,13 @@ int RunExport(const ExportArgs& args) {
   const std::string sequence_dir = needs_images ? ResolveSequenceDir(map, args.sequence) : args.sequence;
   ExportOptions options = args.options;
   options.show_progress = !args.quiet;
-  std::fprintf(stderr, "voom export: %zu keyframes, %zu map points, %zu objects -> %s\n",
+  std::fprintf(stderr, "voom export: %s: %zu keyframes, %zu map points, %zu objects -> %s\n", source.c_str(),
                map.keyframes.size(), map.points.size(), map.objects.size(), args.out.c_str());
+  if (!args.poses.empty()) {
+    std::fprintf(stderr, "voom export: poses from %s (%zu %s, %zu without a pose within %.3g s left out)\n",
+                 args.poses.c_str(), substitution.replaced, from_sequence ? "frames" : "keyframes", substitution.dropped,
+                 args.max_dt);
+  }
   const std::vector<ProductReport> reports = ExportMap(map, sequence_dir, args.out, products, options);
   double total = 0;
   std::printf("%-11s %9s %9s  %s\n", "product", "time (s)", "cpu (s)", "result");
@@ -63,11 +107,23 @@ void AddExportCommand(CLI::App& app, CommandAction& action) {
       "export",
       "Export a map: sparse.pcd/.ply (map points), dense.pcd/.ply (fused keyframe depth), "
       "octomap.bt + octomap_color.ot, ellipsoids.ply/.obj/.mtl (objects), tsdf_mesh.ply (Open3D TSDF)");
-  sub->add_option("--map", args->map_path, "map file written by `voom run` (OUT/map.voom)")
-      ->required()
+  sub->add_option("--map", args->map_path,
+                  "map file written by `voom run` (OUT/map.voom); may be left out with --sequence and --poses")
       ->check(CLI::ExistingFile);
   sub->add_option("--sequence", args->sequence,
-                  "sequence folder with the keyframe images (default: the one stored in the map)");
+                  "sequence folder with the keyframe images (default: the one stored in the map); without --map, "
+                  "every frame of it is fused at the --poses");
+  sub->add_option("--poses", args->poses,
+                  "TUM trajectory (e.g. groundtruth.txt or another system's estimate) whose poses replace voom's; "
+                  "looked up at each frame's colour timestamp, interpolated")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--max-dt", args->max_dt, "--poses: largest time gap to a trajectory pose, seconds")
+      ->capture_default_str();
+  sub->add_option("--frame-step", args->frame_step, "--sequence without --map: use every N-th frame")
+      ->capture_default_str();
+  sub->add_option("--config", args->config,
+                  "--sequence without --map: camera file (default: DIR/camera.yaml)")
+      ->check(CLI::ExistingFile);
   sub->add_option("--out", args->out, "output folder (created when missing)")->required();
   sub->add_option("--what", args->what,
                   "comma-separated products: sparse, dense, octomap, ellipsoids, tsdf, all")

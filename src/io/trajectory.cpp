@@ -1,5 +1,6 @@
 #include "voom/io/trajectory.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -35,6 +36,22 @@ void WriteTumTrajectory(const std::string& path, const std::vector<StampedPose>&
       out << buffer;
     }
   });
+}
+
+std::optional<Rigid3> PoseAt(const std::vector<StampedPose>& trajectory, double timestamp, double max_dt) {
+  const auto after = std::lower_bound(trajectory.begin(), trajectory.end(), timestamp,
+                                      [](const StampedPose& p, double t) { return p.timestamp < t; });
+  const bool has_after = after != trajectory.end() && after->timestamp - timestamp <= max_dt;
+  const bool has_before = after != trajectory.begin() && timestamp - std::prev(after)->timestamp <= max_dt;
+  if (has_after && after->timestamp == timestamp) return after->world_from_cam;
+  if (has_before && has_after) {
+    const StampedPose& a = *std::prev(after);
+    const double t = (timestamp - a.timestamp) / (after->timestamp - a.timestamp);
+    return Rigid3::Interpolate(a.world_from_cam, after->world_from_cam, t);
+  }
+  if (has_after) return after->world_from_cam;
+  if (has_before) return std::prev(after)->world_from_cam;
+  return std::nullopt;
 }
 
 }  // namespace voom

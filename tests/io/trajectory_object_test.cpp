@@ -286,3 +286,26 @@ TEST(ObjectFile, MalformedObjectsNameFileAndIndex) {
 
 }  // namespace
 }  // namespace voom
+
+namespace voom {
+namespace {
+
+TEST(PoseAt, InterpolatesBetweenNeighboursWithinMaxDt) {
+  const Rigid3 a(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 0));
+  const Rigid3 b(Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(1, 0, 0));
+  const std::vector<StampedPose> trajectory = {{1.00, a}, {1.01, b}, {2.00, b}};
+  const auto mid = PoseAt(trajectory, 1.0025, 0.02);
+  ASSERT_TRUE(mid.has_value());
+  EXPECT_NEAR(mid->translation().x(), 0.25, 1e-9);
+  EXPECT_NEAR(Eigen::AngleAxisd(mid->rotation()).angle(), 0.05, 1e-9);
+  EXPECT_NEAR(PoseAt(trajectory, 1.01, 0.02)->translation().x(), 1.0, 1e-12);  // exact stamp
+  // Only one neighbour within max_dt: that pose. None: nothing.
+  EXPECT_NEAR(PoseAt(trajectory, 1.99, 0.02)->translation().x(), 1.0, 1e-12);
+  EXPECT_NEAR(PoseAt(trajectory, 0.99, 0.02)->translation().x(), 0.0, 1e-12);
+  EXPECT_FALSE(PoseAt(trajectory, 1.5, 0.02).has_value());
+  EXPECT_FALSE(PoseAt(trajectory, 2.5, 0.02).has_value());
+  EXPECT_FALSE(PoseAt({}, 1.0, 0.02).has_value());
+}
+
+}  // namespace
+}  // namespace voom

@@ -14,6 +14,9 @@
 #include <string>
 #include <vector>
 
+#include "voom/core/config.h"
+#include "voom/io/trajectory.h"
+#include "voom/io/tum_sequence.h"
 #include "voom/map/map_data.h"
 
 namespace voom {
@@ -74,6 +77,24 @@ struct ProductReport {
   double cpu_seconds = 0;           // process CPU time (all threads)
   std::string summary;             // e.g. "1234567 points -> 345678 voxels"
 };
+
+// Dense products from any trajectory (`voom export --poses`): TUM poses (world_from_cam)
+// are looked up at each frame's colour timestamp with PoseAt (interpolated, within max_dt).
+struct PoseSubstitution {
+  size_t replaced = 0;  // keyframes / frames that got a pose
+  size_t dropped = 0;   // without a pose within max_dt: left out
+};
+// Every keyframe of `map` takes the trajectory's pose; keyframes without one are removed.
+// Throws InputError naming `trajectory_path` when the trajectory is empty or matches no
+// keyframe, or holds a non-finite pose.
+PoseSubstitution ReplaceKeyframePoses(const std::vector<StampedPose>& trajectory, const std::string& trajectory_path,
+                                      double max_dt, MapData* map);
+// A map with one keyframe per `frame_step`-th frame of the sequence that has a pose (no map
+// points or objects), camera and depth factor from `config`; sequence_dir = the sequence's.
+// Throws InputError as above.
+MapData MapFromSequence(const TumSequence& sequence, const SystemConfig& config,
+                        const std::vector<StampedPose>& trajectory, const std::string& trajectory_path,
+                        double max_dt, int frame_step, PoseSubstitution* substitution);
 
 // The sequence folder holding the keyframe images: `override_dir` when not empty, else
 // the map's sequence_dir. Throws InputError when it does not exist.
