@@ -16,7 +16,8 @@
 // Nearest neighbours come from FLANN's KD-tree (exact search; the tree behind PCL's
 // KdTreeFLANN, used directly to search without per-query allocations); distances are then
 // recomputed in double precision from the neighbour found. Only Eigen and the standard
-// library appear here: PCL stays in export/compare.cpp.
+// library appear here: PCL and FLANN stay in export/compare.cpp, Open3D in
+// export/mesh_distance.cpp.
 #include <array>
 #include <cstddef>
 #include <cstdint>
