@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Dense-map quality against ground truth (`voom compare`), the figures of the README.
 #
-#   bench/dense_quality.sh [--out DIR] [--presets easy,hard] [--no-real] [--no-speed] [SEQUENCE...]
+#   bench/dense_quality.sh [--out DIR] [--presets easy,hard] [--no-real] [--no-speed] [--table-only] [SEQUENCE...]
 #
 # Synthetic (voom synth --preset P): voom run, then the dense cloud and the TSDF mesh of
 #   (a) voom's keyframes at voom's poses, brought into the world frame by the ATE alignment
 #       (voom eval --write-alignment),
 #   (b) the same keyframes at the ground-truth poses (voom export --map --poses),
 #   (c) every frame at the ground-truth poses (voom export --sequence --poses),
+#   (d) every frame at voom's poses (--poses OUT/trajectory.txt, aligned as in (a)),
 # each against scene_gt_seen.ply (the true surface the sequence sees at 0.3-4 m); (a) also
 # against the whole scene_gt.ply.
 # Real (every TUM sequence in $VOOM_DATA_DIR, default ../shared/data, and the folders given):
@@ -24,19 +25,21 @@ PRESETS="easy,hard"
 REAL=1
 SPEED=1
 SEQUENCES=()
+TABLE_ONLY=0
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --out) OUT="$2"; shift 2 ;;
     --presets) PRESETS="$2"; shift 2 ;;
     --no-real) REAL=0; shift ;;
     --no-speed) SPEED=0; shift ;;
-    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
+    --table-only) PRESETS=""; REAL=0; SPEED=0; TABLE_ONLY=1; shift ;;
+    -h|--help) sed -n '2,21p' "$0"; exit 0 ;;
     *) SEQUENCES+=("$1"); shift ;;
   esac
 done
 [[ -x "$VOOM" ]] || { echo "dense_quality: $VOOM not built (cmake --build build -j2)" >&2; exit 1; }
 DATA="${VOOM_DATA_DIR:-$ROOT/../shared/data}"
-if [[ $REAL -eq 1 && -d "$DATA" ]]; then
+if [[ $REAL -eq 1 && $TABLE_ONLY -eq 0 && -d "$DATA" ]]; then
   for d in "$DATA"/tum_*; do [[ -f "$d/groundtruth.txt" ]] && SEQUENCES+=("$d"); done
 fi
 mkdir -p "$OUT/json"
@@ -70,6 +73,7 @@ for preset in "${preset_list[@]}"; do
   export_products "$W/voom" dense,tsdf --map "$W/run/map.voom"
   export_products "$W/kf_gt" dense,tsdf --map "$W/run/map.voom" --poses "$W/seq/groundtruth.txt"
   export_products "$W/all_gt" dense,tsdf --sequence "$W/seq" --poses "$W/seq/groundtruth.txt" --frame-step $step
+  export_products "$W/all_voom" dense,tsdf --sequence "$W/seq" --poses "$W/run/trajectory.txt" --frame-step $step
   log "compare $preset"
   for product in dense.ply tsdf_mesh.ply; do
     p="${product%%.*}"
@@ -77,6 +81,8 @@ for preset in "${preset_list[@]}"; do
     compare "synth_${preset}__voom_full__${p}" "$W/seq/scene_gt.ply" "$W/voom/$product" --transform "$W/gt_from_est.txt"
     compare "synth_${preset}__kf_gt__${p}" "$W/seq/scene_gt_seen.ply" "$W/kf_gt/$product"
     compare "synth_${preset}__all_gt__${p}" "$W/seq/scene_gt_seen.ply" "$W/all_gt/$product"
+    compare "synth_${preset}__all_voom__${p}" "$W/seq/scene_gt_seen.ply" "$W/all_voom/$product" \
+      --transform "$W/gt_from_est.txt"
   done
 done
 
@@ -92,9 +98,12 @@ for seq in "${SEQUENCES[@]}"; do
   export_products "$W/voom" dense --map "$W/run/map.voom" --sequence "$seq"
   export_products "$W/kf_gt" dense --map "$W/run/map.voom" --sequence "$seq" --poses "$seq/groundtruth.txt"
   export_products "$W/all_gt" dense --sequence "$seq" --poses "$seq/groundtruth.txt"
+  export_products "$W/all_voom" dense --sequence "$seq" --poses "$W/run/trajectory.txt"
   log "compare $name"
   compare "real_${name}__voom_vs_kf_gt__dense" "$W/kf_gt/dense.ply" "$W/voom/dense.ply" --transform "$W/gt_from_est.txt"
   compare "real_${name}__voom_vs_all_gt__dense" "$W/all_gt/dense.ply" "$W/voom/dense.ply" --transform "$W/gt_from_est.txt"
+  compare "real_${name}__all_voom_vs_all_gt__dense" "$W/all_gt/dense.ply" "$W/all_voom/dense.ply" \
+    --transform "$W/gt_from_est.txt"
 done
 
 if [[ $SPEED -eq 1 ]]; then
@@ -132,22 +141,25 @@ header = ("| case | accuracy median mm | accuracy p90 mm | completeness median m
           "F @ 1 cm | F @ 2 cm | F @ 5 cm |\n|---|---|---|---|---|---|---|---|")
 lines = ["## Synthetic scenes against scene_gt_seen.ply (full: against scene_gt.ply)", "", header]
 labels = {"voom": "voom keyframes, voom poses (ATE-aligned)", "voom_full": "same, against the whole scene_gt.ply",
-          "kf_gt": "voom keyframes, ground-truth poses", "all_gt": "every frame, ground-truth poses"}
+          "kf_gt": "voom keyframes, ground-truth poses", "all_voom": "every frame, voom poses (ATE-aligned)",
+          "all_gt": "every frame, ground-truth poses"}
 for preset in ("easy", "hard"):
     ev = load(f"synth_{preset}_eval")
     for product in ("dense", "tsdf_mesh"):
-        for case in ("voom", "voom_full", "kf_gt", "all_gt"):
+        for case in ("voom", "voom_full", "kf_gt", "all_voom", "all_gt"):
             j = load(f"synth_{preset}__{case}__{product}")
             if j:
                 lines.append(fmt_row(f"{preset}, {product}: {labels[case]}", j))
     if ev:
         lines.append(f"| {preset}: ATE RMSE {ev['ate']['rmse']*1000:.2f} mm | | | | | | | |")
-lines += ["", "## Real sequences: voom's dense cloud (ATE-aligned) against the ground-truth-pose dense clouds", "", header]
+lines += ["", "## Real sequences: dense clouds at voom's poses (ATE-aligned) against dense clouds at the mocap poses", "", header]
 for path in sorted(glob.glob(os.path.join(out, "json", "real_*__voom_vs_kf_gt__dense.json"))):
     name = os.path.basename(path).split("__")[0][len("real_"):]
     ev = load(f"real_{name}_eval")
-    for case, label in (("kf_gt", "same keyframes at the mocap poses"), ("all_gt", "every frame at the mocap poses")):
-        j = load(f"real_{name}__voom_vs_{case}__dense")
+    for case, label in (("voom_vs_kf_gt", "voom keyframes vs the same keyframes at the mocap poses"),
+                        ("voom_vs_all_gt", "voom keyframes vs every frame at the mocap poses"),
+                        ("all_voom_vs_all_gt", "every frame at voom's poses vs every frame at the mocap poses")):
+        j = load(f"real_{name}__{case}__dense")
         if j:
             lines.append(fmt_row(f"{name} vs {label}", j))
     if ev:

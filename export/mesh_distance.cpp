@@ -3,6 +3,7 @@
 #include <open3d/core/Tensor.h>
 #include <open3d/t/geometry/RaycastingScene.h>
 
+#include <algorithm>
 #include <limits>
 
 #include "voom/export/compare.h"
@@ -19,18 +20,23 @@ std::vector<long> ClosestTriangles(const TriangleMeshData& mesh, const std::vect
   std::vector<float> vertices(3 * mesh.vertices.size());
   for (size_t i = 0; i < mesh.vertices.size(); ++i)
     for (int d = 0; d < 3; ++d) vertices[3 * i + size_t(d)] = float(mesh.vertices[i][d] - origin[d]);
-  // Zero-area triangles (marching cubes makes some) are left out: Open3D's closest-point
-  // query divides by their normal's length. Their points lie on the edges of their
-  // neighbours in the meshes voom reads.
+  // Degenerate triangles are left out: Open3D's closest-point query divides by their
+  // squared edge lengths and normal length in float, and a 0/0 there aborts it (an Eigen
+  // assertion in the library). Marching cubes makes slivers whose vertices coincide in
+  // float; any triangle with an edge under 1 um or a float area under 1e-12 m^2 is skipped.
+  // Their points lie within that of their neighbours' edges in the meshes voom reads.
   std::vector<uint32_t> triangles;
   std::vector<long> kept;
   triangles.reserve(3 * mesh.triangles.size());
+  const auto at = [&](int index) {
+    return Eigen::Vector3f(vertices[3 * size_t(index)], vertices[3 * size_t(index) + 1], vertices[3 * size_t(index) + 2]);
+  };
   for (size_t i = 0; i < mesh.triangles.size(); ++i) {
     const Eigen::Vector3i& t = mesh.triangles[i];
-    const Eigen::Vector3d& a = mesh.vertices[size_t(t[0])];
-    const double doubled_area =
-        (mesh.vertices[size_t(t[1])] - a).cross(mesh.vertices[size_t(t[2])] - a).norm();
-    if (!(doubled_area > 1e-14)) continue;
+    const Eigen::Vector3f a = at(t[0]), b = at(t[1]), c = at(t[2]);
+    const float min_edge = std::min({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
+    const float doubled_area = (b - a).cross(c - a).norm();
+    if (!(min_edge >= 1e-12f && doubled_area >= 2e-12f)) continue;
     kept.push_back(long(i));
     for (int d = 0; d < 3; ++d) triangles.push_back(uint32_t(t[d]));
   }

@@ -189,6 +189,24 @@ TEST(Compare, MeshAgainstItsOwnSamplesAtSeveralDensities) {
   EXPECT_EQ(same.fscores[0].fscore, 1.0);
 }
 
+TEST(Compare, DegenerateTrianglesAreSkipped) {
+  // Slivers as marching cubes makes them: a zero-length edge, vertices that coincide in
+  // float, a zero-area triangle. Open3D's closest-point query would divide 0 by 0 on them.
+  TriangleMeshData m = Square(1.0);
+  m.vertices.push_back({0.5, 0.5, 0});
+  m.vertices.push_back({0.5 + 1e-9, 0.5, 0});
+  m.vertices.push_back({0.5, 0.5 + 1e-9, 1e-9});
+  m.vertices.push_back({0.7, 0.5, 0});
+  m.triangles.emplace_back(4, 4, 0);   // repeated vertex
+  m.triangles.emplace_back(4, 5, 6);   // all three within 1e-9
+  m.triangles.emplace_back(4, 7, 1);   // collinear: zero area
+  const std::vector<Eigen::Vector3d> queries = {{0.5, 0.5, 0.3}, {0.2, 0.9, -0.1}, {2, 2, 0}};
+  const std::vector<double> d = DistancesToSurface(queries, Mesh(m));
+  EXPECT_NEAR(d[0], 0.3, 1e-9);
+  EXPECT_NEAR(d[1], 0.1, 1e-9);
+  EXPECT_NEAR(d[2], std::sqrt(2.0), 1e-9);
+}
+
 TEST(Compare, SamplingIsUniformByArea) {
   // Two triangles of areas 1 and 3 (a 1 x 2 and a 3 x 2 right triangle) get 1/4 and 3/4.
   TriangleMeshData m;

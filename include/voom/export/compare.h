@@ -92,8 +92,8 @@ std::vector<double> DistancesToSurface(const std::vector<Eigen::Vector3d>& queri
 
 // Index of the closest triangle of `mesh` for every query (-1 for an empty mesh), by
 // Open3D's RaycastingScene (Embree BVH, float coordinates relative to the first vertex).
-// Zero-area triangles are never returned (in a closed or manifold mesh their points lie on
-// their neighbours' edges).
+// Degenerate triangles (an edge under 1 um or an area under 1e-12 m^2 in float) are never
+// returned: Open3D cannot measure them, and their points lie on their neighbours' edges.
 std::vector<long> ClosestTriangles(const TriangleMeshData& mesh, const std::vector<Eigen::Vector3d>& queries);
 
 // Exact distance from p to the triangle (a, b, c) (closest point by Voronoi regions).
