@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Dense-map quality against ground truth (`voom compare`), the figures of the README.
 #
-#   bench/dense_quality.sh [--out DIR] [--presets easy,hard] [--no-real] [--no-speed] [--table-only] [SEQUENCE...]
+#   bench/dense_quality.sh [--out DIR] [--presets easy,hard] [--no-real] [--no-speed] [--table-only] [--reuse]
+#                          [SEQUENCE...]
 #
 # Synthetic (voom synth --preset P): voom run, then the dense cloud and the TSDF mesh of
 #   (a) voom's keyframes at voom's poses, brought into the world frame by the ATE alignment
@@ -14,7 +15,9 @@
 # Real (every TUM sequence in $VOOM_DATA_DIR, default ../shared/data, and the folders given):
 #   voom's dense cloud (aligned as in (a)) against the dense cloud of the same keyframes at
 #   the motion-capture poses, and against the one of every frame at those poses.
+#   ATE-aligned, and aligned by the first frame's poses then refined by ICP (--align).
 # Speed: two clouds of one million points, `voom compare` three times, the median.
+# --reuse keeps the real sequences' runs and exports found in DIR (only compares again).
 # Writes DIR/table.md (and every compare report as DIR/json/*.json); prints the table.
 set -euo pipefail
 
@@ -26,6 +29,7 @@ REAL=1
 SPEED=1
 SEQUENCES=()
 TABLE_ONLY=0
+REUSE=0
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --out) OUT="$2"; shift 2 ;;
@@ -33,7 +37,8 @@ while [[ $# -gt 0 ]]; do
     --no-real) REAL=0; shift ;;
     --no-speed) SPEED=0; shift ;;
     --table-only) PRESETS=""; REAL=0; SPEED=0; TABLE_ONLY=1; shift ;;
-    -h|--help) sed -n '2,21p' "$0"; exit 0 ;;
+    --reuse) REUSE=1; shift ;;
+    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
     *) SEQUENCES+=("$1"); shift ;;
   esac
 done
@@ -53,7 +58,34 @@ compare() {
 }
 export_products() {  # DIR WHAT [voom export args]
   local dir="$1" what="$2"; shift 2
+  [[ $REUSE -eq 1 && -f "$dir/dense.ply" ]] && return 0
   "$VOOM" export --out "$dir" --what "$what" --quiet "$@" >"$dir.log" 2>&1
+}
+
+# first_frame_alignment GT EST OUT: gt_from_est = gt(t) est(t)^-1 at the estimate's first
+# timestamp (nearest ground-truth pose within 20 ms), as a 4x4 file for --transform.
+first_frame_alignment() {
+  /usr/bin/python3 - "$1" "$2" "$3" <<'PY'
+import sys
+import numpy as np
+def pose(v):
+    x, y, z, w = v[4:8]
+    t = np.eye(4)
+    t[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    t[:3, 3] = v[1:4]
+    return t
+def rows(path):
+    return [list(map(float, l.split())) for l in open(path) if l.strip() and not l.startswith("#")]
+gt, est = rows(sys.argv[1]), rows(sys.argv[2])
+first = est[0]
+nearest = min(gt, key=lambda v: abs(v[0] - first[0]))
+assert abs(nearest[0] - first[0]) < 0.02, "no ground-truth pose near the first estimate"
+m = pose(nearest) @ np.linalg.inv(pose(first))
+m[3] = [0, 0, 0, 1]
+np.savetxt(sys.argv[3], m, fmt="%.12g", header="gt_from_est from the first frame's poses")
+PY
 }
 
 IFS=',' read -r -a preset_list <<<"$PRESETS"
@@ -91,7 +123,7 @@ for seq in "${SEQUENCES[@]}"; do
   W="$OUT/real_$name"
   mkdir -p "$W"
   log "run $name"
-  "$VOOM" run --sequence "$seq" --out "$W/run" >"$W.run.log" 2>&1
+  [[ $REUSE -eq 1 && -f "$W/run/map.voom" ]] || "$VOOM" run --sequence "$seq" --out "$W/run" >"$W.run.log" 2>&1
   "$VOOM" eval --groundtruth "$seq/groundtruth.txt" --estimate "$W/run/trajectory.txt" --no-rpe --json \
     --write-alignment "$W/gt_from_est.txt" >"$OUT/json/real_${name}_eval.json"
   log "export $name"
@@ -100,10 +132,17 @@ for seq in "${SEQUENCES[@]}"; do
   export_products "$W/all_gt" dense --sequence "$seq" --poses "$seq/groundtruth.txt"
   export_products "$W/all_voom" dense --sequence "$seq" --poses "$W/run/trajectory.txt"
   log "compare $name"
+  # fr1_rpy turns in place: the ATE alignment (positions only) leaves the rotation poorly
+  # determined (16 degrees off on 0_150). The clouds are also compared from the first-frame
+  # alignment gt_from_est = gt(t0) est(t0)^-1 (voom's map frame is its first camera),
+  # refined by ICP: the shape error of the dense map.
+  first_frame_alignment "$seq/groundtruth.txt" "$W/run/trajectory.txt" "$W/gt_from_first.txt"
   compare "real_${name}__voom_vs_kf_gt__dense" "$W/kf_gt/dense.ply" "$W/voom/dense.ply" --transform "$W/gt_from_est.txt"
-  compare "real_${name}__voom_vs_all_gt__dense" "$W/all_gt/dense.ply" "$W/voom/dense.ply" --transform "$W/gt_from_est.txt"
-  compare "real_${name}__all_voom_vs_all_gt__dense" "$W/all_gt/dense.ply" "$W/all_voom/dense.ply" \
-    --transform "$W/gt_from_est.txt"
+  for pair in "voom_vs_kf_gt voom kf_gt" "voom_vs_all_gt voom all_gt" "all_voom_vs_all_gt all_voom all_gt"; do
+    read -r case test ref <<<"$pair"
+    compare "real_${name}__${case}_icp__dense" "$W/$ref/dense.ply" "$W/$test/dense.ply" --transform "$W/gt_from_first.txt" \
+      --align --icp-voxel 0.02
+  done
 done
 
 if [[ $SPEED -eq 1 ]]; then
@@ -156,9 +195,10 @@ lines += ["", "## Real sequences: dense clouds at voom's poses (ATE-aligned) aga
 for path in sorted(glob.glob(os.path.join(out, "json", "real_*__voom_vs_kf_gt__dense.json"))):
     name = os.path.basename(path).split("__")[0][len("real_"):]
     ev = load(f"real_{name}_eval")
-    for case, label in (("voom_vs_kf_gt", "voom keyframes vs the same keyframes at the mocap poses"),
-                        ("voom_vs_all_gt", "voom keyframes vs every frame at the mocap poses"),
-                        ("all_voom_vs_all_gt", "every frame at voom's poses vs every frame at the mocap poses")):
+    for case, label in (("voom_vs_kf_gt", "voom keyframes vs the same keyframes at the mocap poses, ATE alignment"),
+                        ("voom_vs_kf_gt_icp", "the same, first-frame alignment + ICP"),
+                        ("voom_vs_all_gt_icp", "voom keyframes vs every frame at the mocap poses, first frame + ICP"),
+                        ("all_voom_vs_all_gt_icp", "every frame at voom's poses vs every frame at the mocap poses, first frame + ICP")):
         j = load(f"real_{name}__{case}__dense")
         if j:
             lines.append(fmt_row(f"{name} vs {label}", j))

@@ -196,6 +196,8 @@ int RunCompare(const CompareArgs& args) {
                   icp.ref_points, icp.test_points, icp.converged ? "converged" : "NOT converged", icp.fitness);
     text += line;
   }
+  // The coloured output stays in TEST's own frame, so it overlays the map it came from.
+  const std::vector<Eigen::Vector3d> test_points_own_frame = test.points;
   if (args.align || !args.transform.empty()) {
     TransformGeometry(ref_from_test, &test);
     nlohmann::json rows = nlohmann::json::array();
@@ -236,7 +238,7 @@ int RunCompare(const CompareArgs& args) {
   text += line;
 
   if (!args.colored.empty()) {
-    WriteDistanceColoredPly(args.colored, test.points, c.test_to_ref, color_max);
+    WriteDistanceColoredPly(args.colored, test_points_own_frame, c.test_to_ref, color_max);
     json["colored"] = {{"path", args.colored}, {"color_max", color_max}};
     std::snprintf(line, sizeof(line), "  TEST coloured by distance (blue 0, green %.4g, red >= %.4g m): ",
                   color_max / 2, color_max);
@@ -304,8 +306,8 @@ void AddCompareCommand(CLI::App& app, CommandAction& action) {
       ->capture_default_str();
   sub->add_flag("--json", args->json, "print one JSON object instead of text");
   sub->add_option("--colored", args->colored,
-                  "write TEST's points coloured by distance to REF (PLY: blue 0, green --color-max/2, red >= "
-                  "--color-max; property 'distance' in metres); `voom render --dense` draws it");
+                  "write TEST's points (in TEST's own frame) coloured by distance to REF (PLY: blue 0, green "
+                  "--color-max/2, red >= --color-max; property 'distance' in metres); `voom render --dense` draws it");
   sub->add_option("--color-max", args->color_max, "distance shown red, metres (default: the largest --tau)");
   sub->add_option("--max-accuracy", args->max_accuracy, "fail (exit 2) when the accuracy median exceeds this, m");
   sub->add_option("--max-accuracy-mean", args->max_accuracy_mean, "fail when the accuracy mean exceeds this, m");
