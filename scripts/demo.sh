@@ -22,9 +22,13 @@ echo "== voom run -> $OUT/run"
 "$VOOM" run --sequence "$OUT/synth" --out "$OUT/run" --snapshot
 echo "== voom eval: trajectory and objects against the ground truth"
 "$VOOM" eval --groundtruth "$OUT/synth/groundtruth.txt" --estimate "$OUT/run/trajectory.txt" \
-  --objects-gt "$OUT/synth/objects_gt.json" --objects "$OUT/run/objects.json"
+  --objects-gt "$OUT/synth/objects_gt.json" --objects "$OUT/run/objects.json" \
+  --write-alignment "$OUT/run/gt_from_est.txt"
 echo "== voom export -> $OUT/export"
 "$VOOM" export --map "$OUT/run/map.voom" --out "$OUT/export"
+echo "== voom compare: the TSDF mesh against the true surface -> $OUT/tsdf_distance.ply"
+"$VOOM" compare "$OUT/synth/scene_gt_seen.ply" "$OUT/export/tsdf_mesh.ply" --transform "$OUT/run/gt_from_est.txt" \
+  --colored "$OUT/tsdf_distance.ply" --max-accuracy 0.005
 echo "== voom render -> $OUT/snapshot_top.png"
 "$VOOM" render --map "$OUT/run/map.voom" --out "$OUT/snapshot_top.png" --view top \
   --groundtruth "$OUT/synth/groundtruth.txt"
@@ -34,3 +38,4 @@ echo "  synthetic sequence:       $OUT/synth"
 echo "  trajectory, map, objects: $OUT/run (trajectory.txt keyframes.txt map.voom objects.json stats.json snapshot.png)"
 echo "  exports:                  $OUT/export (sparse/dense .pcd/.ply, octomap.bt, octomap_color.ot, ellipsoids.ply/.obj, tsdf_mesh.ply)"
 echo "  snapshot:                 $OUT/snapshot_top.png"
+echo "  TSDF coloured by error:   $OUT/tsdf_distance.ply (voom render --map $OUT/run/map.voom --dense $OUT/tsdf_distance.ply)"
