@@ -28,15 +28,18 @@ struct ExportArgs {
   bool quiet = false;
 };
 
-// Without --map, --sequence and --poses give a map of the sequence's frames: only the
-// products built from depth images exist then.
-std::vector<ExportProduct> ProductsWithoutMap(const std::string& what) {
+// With --poses only the products fused from depth images follow the trajectory: without
+// --map there are no map points or objects, and with it they stay in the map's own frame,
+// so "all" means dense, octomap, tsdf and asking for sparse / ellipsoids is refused.
+std::vector<ExportProduct> DepthProducts(const std::string& what, bool has_map) {
   if (what == "all") return {ExportProduct::kDense, ExportProduct::kOctomap, ExportProduct::kTsdf};
   const std::vector<ExportProduct> products = ParseExportProducts(what);
   for (ExportProduct p : products) {
-    if (p == ExportProduct::kSparse || p == ExportProduct::kEllipsoids)
-      throw InputError(std::string("voom export: --what ") + ExportProductName(p) +
-                       " needs a map (--map); from --sequence and --poses alone only dense, octomap and tsdf exist");
+    if (p != ExportProduct::kSparse && p != ExportProduct::kEllipsoids) continue;
+    throw InputError(std::string("voom export: --what ") + ExportProductName(p) +
+                     (has_map ? " is in the map's own frame, which --poses does not move; export it without --poses"
+                              : " needs a map (--map); from --sequence and --poses alone only dense, octomap and "
+                                "tsdf exist"));
   }
   return products;
 }
@@ -47,7 +50,8 @@ int RunExport(const ExportArgs& args) {
   if (from_sequence && (args.sequence.empty() || args.poses.empty()))
     throw InputError("voom export: give --map MAP, or --sequence DIR with --poses TRAJ (a dense map of every frame)");
   if (!(args.max_dt > 0)) throw InputError("voom export: --max-dt must be positive");
-  const std::vector<ExportProduct> products = from_sequence ? ProductsWithoutMap(args.what) : ParseExportProducts(args.what);
+  const std::vector<ExportProduct> products =
+      args.poses.empty() ? ParseExportProducts(args.what) : DepthProducts(args.what, !from_sequence);
   args.options.Check();
   std::vector<StampedPose> trajectory;
   if (!args.poses.empty()) trajectory = ReadTumTrajectory(args.poses);
@@ -115,7 +119,7 @@ void AddExportCommand(CLI::App& app, CommandAction& action) {
                   "every frame of it is fused at the --poses");
   sub->add_option("--poses", args->poses,
                   "TUM trajectory (e.g. groundtruth.txt or another system's estimate) whose poses replace voom's; "
-                  "looked up at each frame's colour timestamp, interpolated")
+                  "looked up at each frame's colour timestamp, interpolated; for dense, octomap, tsdf (all = these)")
       ->check(CLI::ExistingFile);
   sub->add_option("--max-dt", args->max_dt, "--poses: largest time gap to a trajectory pose, seconds")
       ->capture_default_str();

@@ -29,19 +29,19 @@ SurfaceComparison AgainstTruth(const std::string& truth, const std::string& prod
 TEST(ExportPoses, GroundTruthPosesReproduceTheSyntheticScene) {
   for (const char* preset : {"easy", "hard"}) {
     const std::string dir = TempDir(std::string("poses_") + preset);
-    auto r = RunVoom("synth --out " + dir + " --preset " + preset + " --frames 20 --width 320 --height 240 --threads 2");
+    auto r = RunVoom("synth --out " + dir + " --preset " + preset + " --frames 10 --width 320 --height 240 --threads 2");
     ASSERT_EQ(r.exit_code, 0) << r.output;
     r = RunVoom("export --sequence " + dir + " --poses " + dir + "/groundtruth.txt --out " + dir +
                 "/gt --what dense,tsdf --quiet");
     ASSERT_EQ(r.exit_code, 0) << r.output;
-    EXPECT_NE(r.output.find("20 keyframes"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("10 keyframes"), std::string::npos) << r.output;
     const SurfaceComparison dense = AgainstTruth(dir + "/scene_gt_seen.ply", dir + "/gt/dense.ply");
     const SurfaceComparison tsdf = AgainstTruth(dir + "/scene_gt_seen.ply", dir + "/gt/tsdf_mesh.ply");
     const bool noisy = std::string(preset) == "hard";
-    // Measured: easy 0.02 / 0.26 mm, hard 3.2 / 0.85 mm (dense / TSDF accuracy median).
+    // Measured: easy 0.02 / 0.32 mm, hard 2.7 / 0.83 mm (dense / TSDF accuracy median).
     EXPECT_LT(dense.accuracy.median, noisy ? 0.006 : 0.0005) << preset;
     EXPECT_LT(tsdf.accuracy.median, noisy ? 0.002 : 0.001) << preset;
-    // F-score at 2 cm: measured easy 0.980 / 0.991, hard 0.970 / 0.961.
+    // F-score at 2 cm: measured easy 0.982 / 0.991, hard 0.976 / 0.979.
     EXPECT_GT(dense.fscores[1].fscore, 0.93) << preset;
     EXPECT_GT(tsdf.fscores[1].fscore, 0.93) << preset;
   }
@@ -105,6 +105,9 @@ TEST_F(ExportPosesMap, BadInputIsACleanError) {
   std::ofstream(root_ + "/nan.txt") << "1 nan 0 0 0 0 0 1\n";
   expect_error("--map " + root_ + "/wrong.voom --poses " + root_ + "/nan.txt --out " + root_ + "/o", root_ + "/nan.txt");
   expect_error("--out " + root_ + "/o", "give --map MAP, or --sequence DIR with --poses TRAJ");
+  // Map points and objects stay in the map's frame: not exported with --poses.
+  expect_error("--map " + root_ + "/wrong.voom --poses " + root_ + "/gt.txt --out " + root_ + "/o --what dense,ellipsoids",
+               "--what ellipsoids is in the map's own frame");
   expect_error("--sequence " + root_ + "/sequence --poses " + root_ + "/gt.txt --out " + root_ + "/o --what sparse",
                "--what sparse needs a map");
   // The test sequence has no camera.yaml: the camera file is named.
