@@ -7,6 +7,7 @@
 #include <pcl/common/common.h>
 #include <pcl/conversions.h>
 
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -224,7 +225,8 @@ CloudData ReadPointCloudFile(const std::string& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) throw InputError(path + ": cloud file not found");
   pcl::PCLPointCloud2 blob;
-  const std::string ext = fs::path(path).extension().string();
+  std::string ext = fs::path(path).extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));  // CLOUD.PCD too
   int status = -1;
   if (ext == ".pcd") {
     status = pcl::io::loadPCDFile(path, blob);

@@ -346,6 +346,8 @@ TEST_F(CompareFiles, ReadsEveryFormatAndReportsBadInput) {
     for (const auto& t : cube.triangles) ply << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
   }
   WriteAsciiCloud("corners.ply", cube.vertices);
+  WriteAsciiCloud("CORNERS.PLY", cube.vertices);  // extensions in any case
+  EXPECT_EQ(LoadGeometry(Path("CORNERS.PLY"), SamplingOptions()).points.size(), 8u);
   const Geometry obj = LoadGeometry(Path("cube.obj"), SamplingOptions());
   const Geometry ply = LoadGeometry(Path("cube.ply"), SamplingOptions());
   const Geometry corners = LoadGeometry(Path("corners.ply"), SamplingOptions());
