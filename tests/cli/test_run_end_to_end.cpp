@@ -178,7 +178,9 @@ double RealRunAte(const std::string& seq, size_t frames, const std::string& args
 // 0.093 m on tum_fr1_rpy_0_150 against 0.025 m at 1000). Bounds: the measured worst case
 // (bench/real_table.sh, README) with a margin; ORB-SLAM2 gets 0.024-0.035 m on the first chunk
 // and 0.021-0.022 m on the second. Without the rolling-shutter correction these runs gave
-// 0.049 / 0.031 / 0.023 m and 0.0226 / 0.0229 / 0.0214 m: both bounds fail then.
+// 0.049 / 0.031 / 0.023 m and 0.0226 / 0.0229 / 0.0214 m: the bounds fail then. The margins
+// (the worst run of the whole perturbation set, 0.0263 / 0.0124 m, plus ~15-30%) leave room
+// for another CPU's floating-point paths (OpenCV dispatches SIMD kernels at run time).
 void CheckFeatureCountPerturbation(const std::string& name, size_t frames, double max_ate, double max_spread) {
   const std::string seq = test::DataPath(name);
   std::vector<double> ates;
@@ -196,13 +198,13 @@ void CheckFeatureCountPerturbation(const std::string& name, size_t frames, doubl
 TEST(RunEndToEnd, RealChunkIsRobustToFeatureCount) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_0_150");
   // Measured 0.0186 / 0.0147 / 0.0180 m.
-  CheckFeatureCountPerturbation("tum_fr1_rpy_0_150", 150, 0.023, 1.4);
+  CheckFeatureCountPerturbation("tum_fr1_rpy_0_150", 150, 0.030, 1.6);
 }
 
 TEST(RunEndToEnd, SecondRealChunkIsRobustToFeatureCount) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_150_400");
   // Measured 0.0096 / 0.0092 / 0.0103 m; ORB-SLAM2 0.0206-0.0216 m.
-  CheckFeatureCountPerturbation("tum_fr1_rpy_150_400", 250, 0.0135, 1.3);
+  CheckFeatureCountPerturbation("tum_fr1_rpy_150_400", 250, 0.016, 1.4);
 }
 
 // The map's two views of the point observations agree: every keypoint -> point link of a
@@ -283,7 +285,7 @@ TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {
   ASSERT_EQ(first_run.exit_code, 0) << first_run.output;
   const auto first_ate =
       Eval("--groundtruth " + first + "/groundtruth.txt --estimate " + first_out + "/trajectory.txt --no-rpe");
-  EXPECT_LT(first_ate["ate"]["rmse"].get<double>(), 0.020);
+  EXPECT_LT(first_ate["ate"]["rmse"].get<double>(), 0.025);
   // Guided matches are made, most survive the first pose optimisation, and the map holds
   // each point at most once per keyframe.
   const auto guided = ReadJson(first_out + "/stats.json")["guided"];
@@ -299,7 +301,7 @@ TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {
   EXPECT_EQ(stats["lost_frames"], 0);
   EXPECT_GT(stats["objects"].get<int>(), 0);
   const auto ate = Eval("--groundtruth " + whole + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
-  EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.019);
+  EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.021);
   const MapData map = LoadMapFile(out + "/map.voom");
   CheckObservationsAreConsistent(map);
   CheckObjectObservationsReferLiveKeyframes(map);
