@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 
 #include "voom/features/orb_matcher.h"
+#include "voom/tracking/rolling_shutter.h"
 
 namespace voom {
 

@@ -24,11 +24,16 @@ SystemConfig SmallConfig() {
   return config;
 }
 
-TEST(LocalMapperErrors, ThreadErrorReachesTheCaller) {
-  const SystemConfig config = SmallConfig();
+// A threaded mapper over an empty map.
+class LocalMapperErrors : public ::testing::Test {
+ protected:
+  SystemConfig config = SmallConfig();
   Map map;
   StageTimer timer;
-  LocalMapper mapper(config, map, timer, /*sequential=*/false);
+  LocalMapper mapper{config, map, timer, /*sequential=*/false};
+};
+
+TEST_F(LocalMapperErrors, ThreadErrorReachesTheCaller) {
   int calls = 0;
   mapper.after_bundle_adjustment = [&calls](KeyFrame*) {
     ++calls;
@@ -49,11 +54,7 @@ TEST(LocalMapperErrors, ThreadErrorReachesTheCaller) {
   EXPECT_EQ(calls, 1);
 }
 
-TEST(LocalMapperErrors, NoErrorNoThrow) {
-  const SystemConfig config = SmallConfig();
-  Map map;
-  StageTimer timer;
-  LocalMapper mapper(config, map, timer, /*sequential=*/false);
+TEST_F(LocalMapperErrors, NoErrorNoThrow) {
   int calls = 0;
   mapper.after_bundle_adjustment = [&calls](KeyFrame*) { ++calls; };
   mapper.InsertKeyFrame(map.AddKeyFrame(0, 0.0, FrameFeatures{}, Rigid3()));

@@ -4,8 +4,8 @@
 // tracking, keyframe decision and relocalisation. Objects plug in through
 // ObjectGuide: extra matches before the first pose optimisation (coarse-to-fine).
 #include <functional>
-#include <memory>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -17,7 +17,6 @@
 #include "voom/tracking/frame.h"
 #include "voom/tracking/keyframe_sink.h"
 #include "voom/tracking/pose_optimizer.h"
-#include "voom/tracking/rolling_shutter.h"
 
 namespace voom {
 
@@ -89,10 +88,10 @@ class Tracker {
  private:
   // Tracking.depthTimeCompensation: re-reads the frame's depth at the keypoints' positions at
   // the depth image's time, predicted by the motion model. Returns the milliseconds it took.
+  double CompensateDepthTime(Frame& frame, double depth_timestamp);
   // Tracking.rollingShutterReadout: keypoints moved to the middle row's time by the motion
   // model's rotation (needs a motion model; the first frames and those after a loss keep theirs).
   void CompensateRollingShutter(Frame& frame);
-  double CompensateDepthTime(Frame& frame, double depth_timestamp);
   bool Initialise(Frame& frame);
   bool TrackWithMotionModel(Frame& frame);
   bool TrackReferenceKeyFrame(Frame& frame);
