@@ -150,8 +150,11 @@ EXTRA_Q=""
 JOBFILE="$OUT/jobs.txt"
 : >"$JOBFILE"
 IFS=',' read -r -a MODE_LIST <<<"$MODES"
+declare -A SEEN=()
 for seq in "${SEQS[@]}"; do
-  seq="$(cd "$seq" && pwd)"
+  seq="$(cd "$seq" && pwd -P)"
+  [[ -z "${SEEN[$seq]:-}" ]] || continue  # a folder given that is also in the data folder: once
+  SEEN[$seq]=1
   name="$(basename "$seq")"
   for mode in "${MODE_LIST[@]}"; do
     margs="$(mode_args "$mode")"
