@@ -113,7 +113,7 @@ std::vector<MapPoint*> KeyFrame::MapPoints() const {
 int KeyFrame::TrackedPoints(int min_observations) const {
   int n = 0;
   for (MapPoint* p : points) {
-    if (p && !p->bad && (min_observations <= 0 || int(p->observations.size()) >= min_observations)) ++n;
+    if (p && !p->bad && (min_observations <= 0 || p->NumObservations() >= min_observations)) ++n;
   }
   return n;
 }

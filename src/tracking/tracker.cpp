@@ -89,6 +89,7 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
     }
     frame.reference_keyframe = reference_keyframe_;
     const int initial_matches = ok ? frame.NumMatches() : 0;
+    if (ok) RefineRollingShutter(frame);
     if (ok) ok = TrackLocalMap(frame);
     if (spdlog::should_log(spdlog::level::debug)) {
       const Eigen::Vector3d c = frame.cam_from_world.Inverse().translation();
@@ -101,6 +102,10 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
       if (last_frame_.has_pose) {
         velocity_ = frame.cam_from_world * last_frame_.cam_from_world.Inverse();
         velocity_interval_ = frame.timestamp - last_frame_.timestamp;
+        if (!velocity_valid_ && !initial_keyframe_checked_) {
+          initial_keyframe_checked_ = true;
+          CorrectInitialKeyFrame(frame);
+        }
         velocity_valid_ = true;
       }
       for (size_t i = 0; i < frame.points.size(); ++i) {
@@ -156,18 +161,72 @@ double Tracker::CompensateDepthTime(Frame& frame, double depth_timestamp) {
 }
 
 void Tracker::CompensateRollingShutter(Frame& frame) {
-  const double readout = config_.tracking.rolling_shutter_readout;
-  if (!(readout > 0) || !velocity_valid_ || !(velocity_interval_ > 0)) return;
+  if (!(config_.tracking.rolling_shutter_readout > 0) || !velocity_valid_ || !(velocity_interval_ > 0)) return;
   // The motion model's rotation rate stands for the frame's (constant velocity).
-  const RollingShutter shutter{velocity_.Log().head<3>() / velocity_interval_, readout, double(camera_.height)};
+  MoveToMiddleRow(frame, velocity_.Log().head<3>() / velocity_interval_);
+}
+
+void Tracker::MoveToMiddleRow(Frame& frame, const Eigen::Vector3d& omega) const {
   FrameFeatures& f = frame.features;
+  if (frame.as_detected.empty()) {
+    frame.as_detected.reserve(f.size());
+    for (const cv::KeyPoint& k : f.keypoints_undistorted) frame.as_detected.push_back(k.pt);
+  }
+  const RollingShutter shutter{omega, config_.tracking.rolling_shutter_readout, double(camera_.height)};
   for (size_t i = 0; i < f.size(); ++i) {
+    const cv::Point2f& d = frame.as_detected[i];
+    const Eigen::Vector2d q = shutter.ToMiddleRow(pinhole_, f.keypoints[i].pt.y, Eigen::Vector2d(d.x, d.y));
     cv::Point2f& p = f.keypoints_undistorted[i].pt;
-    const Eigen::Vector2d q = shutter.ToMiddleRow(pinhole_, f.keypoints[i].pt.y, Eigen::Vector2d(p.x, p.y));
     p = cv::Point2f(float(q.x()), float(q.y()));
     if (f.depth[i] > 0) f.u_right[i] = p.x - f.bf / f.depth[i];
   }
   f.grid = FeatureGrid(f.bounds, f.keypoints_undistorted);
+  frame.shutter_omega = omega;
+}
+
+void Tracker::RefineRollingShutter(Frame& frame) {
+  const double readout = config_.tracking.rolling_shutter_readout;
+  const double interval = frame.timestamp - last_frame_.timestamp;
+  if (!(readout > 0) || !last_frame_.has_pose || !(interval > 0)) return;
+  // The motion model's rate is the previous interval's; while the camera speeds up or slows
+  // down the frame's own first pose gives a better one (the rate half an interval ago
+  // instead of one and a half). Re-shear and re-solve only when the keypoints at the image's
+  // top and bottom rows would move by more than half a pixel.
+  const Eigen::Vector3d omega = (frame.cam_from_world * last_frame_.cam_from_world.Inverse()).Log().head<3>() / interval;
+  const double edge_shift_px = 0.5 * readout * (omega - frame.shutter_omega).norm() * std::max(pinhole_.fx, pinhole_.fy);
+  if (edge_shift_px < 0.5) return;
+  MoveToMiddleRow(frame, omega);
+  OptimizeFramePose(frame);
+  DiscardOutliers(frame);
+}
+
+bool Tracker::CorrectInitialKeyFrame(Frame& frame) {
+  KeyFrame* initial = reference_keyframe_;
+  if (!(config_.tracking.rolling_shutter_readout > 0) || map_.NumKeyFrames() != 1 || !initial ||
+      (sink_ && !sink_->Idle())) {
+    return false;
+  }
+  // The first keyframe was made before any motion was known, so its keypoints (and the
+  // points back-projected from them) still carry the shear of the readout. The first
+  // velocity is the best estimate of the rotation rate at the start: move the keypoints to the
+  // middle row's time, re-place the points the keyframe created, and re-solve this frame's
+  // pose from its own corrected keypoints.
+  Frame initial_frame;
+  initial_frame.features = std::move(initial->features);
+  MoveToMiddleRow(initial_frame, velocity_.Log().head<3>() / velocity_interval_);
+  initial->features = std::move(initial_frame.features);
+  const FrameFeatures& f = initial->features;
+  const Rigid3 world_from_cam = initial->WorldFromCam();
+  for (size_t i = 0; i < f.size(); ++i) {
+    MapPoint* p = initial->points[i];
+    if (!p || p->bad || p->first_keyframe_id != initial->id || !f.HasDepth(i)) continue;
+    p->position = world_from_cam * f.UnprojectKeypoint(i, pinhole_);
+    p->UpdateNormalAndDepth();
+  }
+  MoveToMiddleRow(frame, velocity_.Log().head<3>() / velocity_interval_);
+  matches_inliers_ = OptimizeFramePose(frame);
+  velocity_ = frame.cam_from_world * last_frame_.cam_from_world.Inverse();
+  return true;
 }
 
 bool Tracker::Initialise(Frame& frame) {
@@ -585,9 +644,11 @@ bool Tracker::NeedNewKeyFrame(const Frame& frame) const {
   const int max_frames = config_.MaxFramesBetweenKeyframes();
   const size_t num_keyframes = map_.NumKeyFrames();
   if (frame.id < last_relocalisation_frame_id_ + max_frames && num_keyframes > size_t(max_frames)) return false;
-  // Keyframes observing the point. ORB-SLAM2 counts a depth observation twice here; that
-  // inserts more keyframes and tracked the real TUM chunk worse (ATE 0.054 m against
-  // 0.025 m), so keyframes are counted.
+  // ORB-SLAM2's rule: the reference keyframe's points seen often enough, a depth observation
+  // counting twice, so a point two RGB-D keyframes share already counts. Counting keyframes
+  // instead (>= 3) starves the count while the map is young: the tracked inliers then stay
+  // above 75% of it until tracking is weak (60-100 inliers), keyframes come half as often and
+  // one weak frame's pose seeds the next keyframe's points (README, point core on real data).
   const int min_observations = num_keyframes <= 2 ? 2 : 3;
   const int reference_matches = reference_keyframe_ ? reference_keyframe_->TrackedPoints(min_observations) : 0;
   spdlog::debug("frame {}: keyframe decision: {} inliers, reference keyframe {} has {} points seen by >= {} keyframes", frame.id, matches_inliers_, reference_keyframe_ ? reference_keyframe_->id : -1, reference_matches, min_observations);

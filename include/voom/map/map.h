@@ -87,7 +87,9 @@ class KeyFrame {
   const int64_t id;
   const int64_t frame_id;
   const double timestamp;
-  const FrameFeatures features;   // immutable
+  // Fixed once made, but for one correction: the tracker removes the first keyframe's
+  // rolling-shutter shear at the first velocity, while local mapping is idle.
+  FrameFeatures features;
   std::string rgb_path, depth_path;
 
   Rigid3 cam_from_world;

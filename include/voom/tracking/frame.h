@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <vector>
 
+#include <Eigen/Core>
 #include <opencv2/core/mat.hpp>
 
 #include "voom/features/frame_features.h"
@@ -22,6 +23,10 @@ struct Frame {
   KeyFrame* reference_keyframe = nullptr;
   cv::Mat color;  // BGR, kept for the keyframe it may become (point colours, objects)
   cv::Mat depth;  // metres
+  // Rolling shutter: the undistorted keypoints as detected, and the rotation rate (rad/s,
+  // camera frame) that moved features.keypoints_undistorted to the middle row's time.
+  std::vector<cv::Point2f> as_detected;
+  Eigen::Vector3d shutter_omega = Eigen::Vector3d::Zero();
 
   void ResetMatches() {
     points.assign(features.size(), nullptr);

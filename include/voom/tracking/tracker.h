@@ -113,6 +113,12 @@ class Tracker {
   void CreateNewKeyFrame(Frame& frame);
   // Creates map points in `keyframe` from its closest depth keypoints (RGB-D).
   void CreatePointsFromDepth(KeyFrame* keyframe, Frame& frame, bool initial);
+  // Rolling shutter: keypoints moved to the middle row's time under rotation rate omega,
+  // and the rate re-estimated from the frame's first pose (see tracker.cpp).
+  void MoveToMiddleRow(Frame& frame, const Eigen::Vector3d& omega) const;
+  void RefineRollingShutter(Frame& frame);
+  // Once, at the first velocity: the first keyframe's shear removed (see tracker.cpp).
+  bool CorrectInitialKeyFrame(Frame& frame);
   bool IsInFrustum(MapPoint* point, const Frame& frame, float min_view_cos) const;
   std::array<uint8_t, 3> ColorAt(const Frame& frame, size_t keypoint) const;
 
@@ -136,6 +142,7 @@ class Tracker {
   int64_t last_keyframe_frame_id_ = 0;
   int64_t last_relocalisation_frame_id_ = -1000;
   bool velocity_valid_ = false;
+  bool initial_keyframe_checked_ = false;
   Rigid3 velocity_;  // cam_from_last_cam of the last tracked step
   double velocity_interval_ = 0;  // seconds between the two frames of velocity_
   int matches_inliers_ = 0;
