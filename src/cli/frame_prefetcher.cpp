@@ -35,12 +35,15 @@ RgbdInput FramePrefetcher::Read(size_t i) const {
   input.color = sequence_.LoadColor(i);
   if (config_.rgb == 0) cv::cvtColor(input.color, input.color, cv::COLOR_RGB2BGR);
   input.depth = sequence_.LoadDepth(i, config_.depth_map_factor);
-  if (input.depth.size() != input.color.size())
-    throw InputError(sequence_.DepthPath(i) + ": depth image size differs from the colour image");
-  if (input.color.cols != config_.camera.width || input.color.rows != config_.camera.height)
-    throw InputError(sequence_.RgbPath(i) + ": image size " + std::to_string(input.color.cols) + "x" +
-                     std::to_string(input.color.rows) + " differs from the camera file's " +
-                     std::to_string(config_.camera.width) + "x" + std::to_string(config_.camera.height));
+  // Each image against the camera file, so the message names the one of the wrong size.
+  const auto check_size = [&](const cv::Mat& image, const std::string& path) {
+    if (image.cols != config_.camera.width || image.rows != config_.camera.height)
+      throw InputError(path + ": image size " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                       " differs from the camera file's " + std::to_string(config_.camera.width) + "x" +
+                       std::to_string(config_.camera.height));
+  };
+  check_size(input.color, sequence_.RgbPath(i));
+  check_size(input.depth, sequence_.DepthPath(i));
   input.rgb_path = sequence_.entry(i).rgb_path;
   input.depth_path = sequence_.entry(i).depth_path;
   if (detections_) input.detections = detections_->Find(input.rgb_path);
