@@ -3,6 +3,7 @@
 // octomap_export.cpp, tsdf_export.cpp) to keep the heavy headers apart.
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <ctime>
@@ -35,6 +36,39 @@ const char* ExportProductName(ExportProduct product) {
 std::vector<ExportProduct> AllExportProducts() {
   return {ExportProduct::kSparse, ExportProduct::kDense, ExportProduct::kOctomap,
           ExportProduct::kEllipsoids, ExportProduct::kTsdf};
+}
+
+std::vector<std::string> ExportProductFiles(ExportProduct product) {
+  switch (product) {
+    case ExportProduct::kSparse: return {"sparse.pcd", "sparse.ply"};
+    case ExportProduct::kDense: return {"dense.pcd", "dense.ply"};
+    case ExportProduct::kOctomap: return {"octomap.bt", "octomap_color.ot"};
+    case ExportProduct::kEllipsoids: return {"ellipsoids.ply", "ellipsoids.obj", "ellipsoids.mtl"};
+    case ExportProduct::kTsdf: return {"tsdf_mesh.ply"};
+  }
+  return {};
+}
+
+std::uintmax_t EstimateExportBytes(const MapData& map, const std::vector<ExportProduct>& products,
+                                   const ExportOptions& options) {
+  const double stride = std::max(1, options.pixel_stride);
+  // Back-projected pixels of all keyframes; voxel fusion of overlapping views keeps roughly a tenth.
+  const double pixels = double(map.keyframes.size()) * std::max(0, map.camera.width) / stride *
+                        std::max(0, map.camera.height) / stride;
+  double bytes = 0;
+  for (ExportProduct product : products) {
+    switch (product) {
+      case ExportProduct::kSparse: bytes += double(map.points.size()) * 2 * 32; break;
+      case ExportProduct::kDense: bytes += pixels / 10 * 2 * 20; break;
+      case ExportProduct::kOctomap: bytes += pixels / 100 * 2 * 16; break;
+      case ExportProduct::kEllipsoids:
+        bytes += double(map.objects.size()) * (2.0 + double(options.ellipsoid_stacks) * options.ellipsoid_slices) *
+                 3 * 40;
+        break;
+      case ExportProduct::kTsdf: bytes += pixels / 10 * 30; break;
+    }
+  }
+  return std::uintmax_t(std::min(bytes, 1e15)) + (1u << 20);
 }
 
 std::vector<ExportProduct> ParseExportProducts(const std::string& list) {
@@ -176,7 +210,6 @@ std::vector<ProductReport> ExportMap(const MapData& map, const std::string& sequ
     omp_set_num_threads(options.threads);
   }
 
-  const auto path = [&](const char* name) { return (fs::path(out_dir) / name).string(); };
   std::vector<ProductReport> reports;
   for (ExportProduct product : products) {
     ProductReport report;
@@ -186,25 +219,22 @@ std::vector<ProductReport> ExportMap(const MapData& map, const std::string& sequ
     switch (product) {
       case ExportProduct::kSparse:
         report.summary = ExportSparseCloud(map, out_dir);
-        report.files = {path("sparse.pcd"), path("sparse.ply")};
         break;
       case ExportProduct::kDense:
         report.summary = ExportDenseCloud(map, sequence_dir, out_dir, options);
-        report.files = {path("dense.pcd"), path("dense.ply")};
         break;
       case ExportProduct::kOctomap:
         report.summary = ExportOctomap(map, sequence_dir, out_dir, options);
-        report.files = {path("octomap.bt"), path("octomap_color.ot")};
         break;
       case ExportProduct::kEllipsoids:
         report.summary = ExportEllipsoids(map, out_dir, options);
-        report.files = {path("ellipsoids.ply"), path("ellipsoids.obj"), path("ellipsoids.mtl")};
         break;
       case ExportProduct::kTsdf:
         report.summary = ExportTsdfMesh(map, sequence_dir, out_dir, options);
-        report.files = {path("tsdf_mesh.ply")};
         break;
     }
+    for (const std::string& name : ExportProductFiles(product))
+      report.files.push_back((fs::path(out_dir) / name).string());
     report.seconds = MillisecondsSince(start) / 1000.0;
     report.cpu_seconds = double(std::clock() - cpu_start) / CLOCKS_PER_SEC;
     reports.push_back(std::move(report));

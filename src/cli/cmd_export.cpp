@@ -1,11 +1,14 @@
 // `voom export`: a saved map to open formats (PCL clouds, OctoMap, ellipsoid meshes,
 // Open3D TSDF mesh). See include/voom/export/export.h for what each product holds.
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 
 #include "cli/commands.h"
 #include "voom/core/error.h"
+#include "voom/core/output_set.h"
 #include "voom/export/export.h"
 #include "voom/io/trajectory.h"
 #include "voom/io/tum_sequence.h"
@@ -85,14 +88,25 @@ int RunExport(const ExportArgs& args) {
                  args.poses.c_str(), substitution.replaced, from_sequence ? "frames" : "keyframes", substitution.dropped,
                  args.max_dt);
   }
-  const std::vector<ProductReport> reports = ExportMap(map, sequence_dir, args.out, products, options);
+  // The products' files replace the previous export's together; other products' files stay.
+  std::vector<std::string> files, other_files;
+  for (ExportProduct p : AllExportProducts()) {
+    const bool chosen = std::find(products.begin(), products.end(), p) != products.end();
+    for (const std::string& name : ExportProductFiles(p)) (chosen ? files : other_files).push_back(name);
+  }
+  OutputSet outputs(args.out, files, EstimateExportBytes(map, products, options), other_files);
+  std::vector<ProductReport> reports = ExportMap(map, sequence_dir, outputs.staging_dir(), products, options);
+  outputs.Commit();
   double total = 0;
   std::printf("%-11s %9s %9s  %s\n", "product", "time (s)", "cpu (s)", "result");
   for (const ProductReport& r : reports) {
     total += r.seconds;
     std::printf("%-11s %9.2f %9.2f  %s\n", ExportProductName(r.product), r.seconds, r.cpu_seconds,
                 r.summary.c_str());
-    for (const std::string& file : r.files) std::printf("%-11s %9s %9s    %s\n", "", "", "", file.c_str());
+    for (const std::string& file : r.files) {
+      const std::string path = (std::filesystem::path(args.out) / std::filesystem::path(file).filename()).string();
+      std::printf("%-11s %9s %9s    %s\n", "", "", "", path.c_str());
+    }
   }
   std::printf("%-11s %9.2f\n", "total", total);
   return 0;

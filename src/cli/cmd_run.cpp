@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <random>
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -12,6 +13,7 @@
 #include "cli/frame_prefetcher.h"
 #include "voom/core/atomic_file.h"
 #include "voom/core/error.h"
+#include "voom/core/output_set.h"
 #include "voom/core/progress.h"
 #include "voom/io/tum_sequence.h"
 #include "voom/mapping/slam_system.h"
@@ -39,6 +41,26 @@ struct RunArgs {
   std::vector<std::string> overrides;  // Key=Value
 };
 
+// Every file a run may write; the set replaces the previous run's together (OutputSet).
+const std::vector<std::string> kRunOutputs = {"trajectory.txt", "keyframes.txt", "map.voom", "objects.json",
+                                              "stats.json", "snapshot.png"};
+
+// A rough upper bound of a run's outputs, for the free-space check before any work: the
+// map holds about 1000 keypoints with descriptors per keyframe (measured ~60 KB), at most
+// one keyframe per frame; the snapshot is an RGBA image at most.
+std::uintmax_t RunOutputEstimate(size_t frames, bool snapshot) {
+  const std::uintmax_t per_frame = 64 * 1024 + 200;
+  return frames * per_frame + (snapshot ? std::uintmax_t(1280) * 960 * 4 : 0) + (1u << 20);
+}
+
+// Identifies the run in stats.json, so a folder's files can be told apart run by run.
+std::string NewRunId() {
+  std::random_device random;
+  char id[17];
+  std::snprintf(id, sizeof id, "%08x%08x", random(), random());
+  return id;
+}
+
 void WriteStats(const std::string& path, const RunStats& stats, double wall_seconds, double sequence_seconds,
                 const SystemConfig& config, bool objects_enabled) {
   nlohmann::json timing = nlohmann::json::object();
@@ -46,7 +68,8 @@ void WriteStats(const std::string& path, const RunStats& stats, double wall_seco
     timing[stage] = {{"count", s.count}, {"median_ms", s.median_ms}, {"p90_ms", s.p90_ms}, {"mean_ms", s.mean_ms},
                      {"total_ms", s.total_ms}};
   }
-  nlohmann::json j = {{"frames", stats.frames},
+  nlohmann::json j = {{"run_id", NewRunId()},
+                      {"frames", stats.frames},
                       {"tracked_frames", stats.tracked},
                       {"lost_frames", stats.lost},
                       {"relocalised", stats.relocalised},
@@ -99,8 +122,9 @@ int Run(const RunArgs& args) {
   }
   const bool objects_enabled = detections != nullptr;
 
-  EnsureDirectory(args.out);
   const size_t total = args.max_frames > 0 ? std::min<size_t>(args.max_frames, sequence.size()) : sequence.size();
+  // Before any work: the folder must take the outputs, which replace the previous run's together.
+  OutputSet outputs(args.out, kRunOutputs, RunOutputEstimate(total, args.snapshot));
   spdlog::info("sequence: {} ({} frames), config: {}", args.sequence, total, config_path);
 
   // --sequential: one thread. Default: frames are read and their features extracted on a
@@ -120,21 +144,21 @@ int Run(const RunArgs& args) {
   const double duration =
       total > 1 ? sequence.entry(total - 1).rgb_time - sequence.entry(0).rgb_time + 1.0 / config.fps : 1.0 / config.fps;
 
-  const fs::path out(args.out);
-  WriteTumTrajectory((out / "trajectory.txt").string(), system.FrameTrajectory());
-  WriteTumTrajectory((out / "keyframes.txt").string(), system.KeyframeTrajectory());
+  WriteTumTrajectory(outputs.Path("trajectory.txt"), system.FrameTrajectory());
+  WriteTumTrajectory(outputs.Path("keyframes.txt"), system.KeyframeTrajectory());
   const MapData map = system.ExportMap(fs::absolute(args.sequence).lexically_normal().string());
-  SaveMapFile((out / "map.voom").string(), map);
-  WriteObjectFile((out / "objects.json").string(), system.ExportObjects(), true);
+  SaveMapFile(outputs.Path("map.voom"), map);
+  WriteObjectFile(outputs.Path("objects.json"), system.ExportObjects(), true);
   const RunStats stats = system.Stats();
-  WriteStats((out / "stats.json").string(), stats, wall, duration, config, objects_enabled);
+  WriteStats(outputs.Path("stats.json"), stats, wall, duration, config, objects_enabled);
   if (args.snapshot) {
     viewer::RenderOptions render;
-    render.trajectory_path = (out / "trajectory.txt").string();
+    render.trajectory_path = outputs.Path("trajectory.txt");
     if (fs::exists(sequence.GroundTruthPath())) render.groundtruth_path = sequence.GroundTruthPath();
     render.Check();
-    viewer::RenderSnapshot(map, render, (out / "snapshot.png").string());
+    viewer::RenderSnapshot(map, render, outputs.Path("snapshot.png"));
   }
+  outputs.Commit();
 
   std::printf("frames %zu, tracked %zu, lost %zu, relocalised %zu, keyframes %zu, map points %zu, objects %zu\n",
               stats.frames, stats.tracked, stats.lost, stats.relocalised, stats.keyframes, stats.map_points,

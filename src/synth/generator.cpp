@@ -13,6 +13,7 @@
 #include "random.h"
 #include "voom/core/atomic_file.h"
 #include "voom/core/error.h"
+#include "voom/core/output_set.h"
 #include "voom/core/progress.h"
 #include "voom/core/timing.h"
 #include "voom/io/object_file.h"
@@ -152,7 +153,21 @@ SynthReport GenerateSequence(const SynthOptions& options) {
       options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
 
   const std::string out = options.out_dir;
-  EnsureDirectory(out);
+  // Before any work: a folder voom can write, with room for the images (PNG colour and
+  // depth, roughly 2 bytes a pixel together). Temporaries of a killed run go first.
+  CheckOutputFolder(out, std::uintmax_t(options.frames) * std::uintmax_t(options.width) * options.height * 2);
+  RemoveStrayTemporaries(out, [](const std::string& target) {
+    for (const char* name : {"associations.txt", "rgb.txt", "depth.txt", "groundtruth.txt", "camera.yaml",
+                             "objects_gt.json", "detections.json", "scene_gt.ply", "scene_gt_seen.ply"}) {
+      if (target == name) return true;
+    }
+    return false;
+  });
+  for (const char* images : {"/rgb", "/depth"}) {
+    RemoveStrayTemporaries(out + images, [](const std::string& target) {
+      return fs::path(target).extension() == ".png";
+    });
+  }
   // Lists go last; remove old ones first so a crash never leaves a complete-looking folder.
   for (const char* name : {"associations.txt", "rgb.txt", "depth.txt"}) {
     std::error_code ec;

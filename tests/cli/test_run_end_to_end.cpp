@@ -459,6 +459,20 @@ TEST(RunEndToEnd, BadInputGivesClearErrorsAndNoOutputs) {
     }
   }
 
+  // A colour image of the wrong size is reported against the colour file (its depth image is fine).
+  {
+    const std::string sized = TempDir("sized");
+    fs::copy(SyntheticSequence(), sized, fs::copy_options::recursive);
+    std::ifstream in(sized + "/associations.txt");
+    std::string t1, rgb, t2, depth;
+    for (int i = 0; i < 5; ++i) in >> t1 >> rgb >> t2 >> depth;
+    cv::imwrite(sized + "/" + rgb, cv::Mat(240, 320, CV_8UC3, cv::Scalar(90, 120, 150)));
+    r = RunVoom("run --sequence " + sized + " --out " + out + " --max-frames 8 --detections none");
+    EXPECT_EQ(r.exit_code, 1) << r.output;
+    EXPECT_NE(r.output.find(rgb + ": image size 320x240"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find(depth), std::string::npos) << r.output;
+  }
+
   // Nothing was written by any failed run.
   EXPECT_FALSE(fs::exists(out + "/trajectory.txt"));
   EXPECT_FALSE(fs::exists(out + "/map.voom"));

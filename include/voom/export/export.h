@@ -9,8 +9,10 @@
 //   tsdf        Open3D scalable TSDF mesh         tsdf_mesh.ply
 //
 // Every file is written to a temporary name and renamed, so an interrupted export leaves
-// no broken file. Only Eigen and the standard library appear here: PCL, OctoMap and
+// no broken file; `voom export` writes them into an OutputSet, so they also replace the
+// previous export's files together. Only Eigen and the standard library appear here: PCL, OctoMap and
 // Open3D stay inside export/*.cpp.
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -29,6 +31,8 @@ const char* ExportProductName(ExportProduct product);
 // Throws ConfigError naming an unknown entry.
 std::vector<ExportProduct> ParseExportProducts(const std::string& list);
 std::vector<ExportProduct> AllExportProducts();
+// The file names a product writes ("sparse.pcd", "sparse.ply", ...).
+std::vector<std::string> ExportProductFiles(ExportProduct product);
 
 struct ExportOptions {
   // Keyframe depth (dense, octomap, tsdf): readings outside [min_depth, max_depth] metres
@@ -103,6 +107,11 @@ std::string ResolveSequenceDir(const MapData& map, const std::string& override_d
 // Checks that every keyframe's colour and depth image exists before anything is
 // written. Throws InputError naming the first missing file and the keyframe.
 void CheckKeyframeImages(const MapData& map, const std::string& sequence_dir);
+
+// A rough size of the products' files in bytes, for the free-space check before any work
+// (points, pixels and objects times a typical size per item; not a bound).
+std::uintmax_t EstimateExportBytes(const MapData& map, const std::vector<ExportProduct>& products,
+                                   const ExportOptions& options);
 
 // Runs the products in order into out_dir (created when missing). `sequence_dir` is
 // only needed (and checked) for dense, octomap and tsdf.
