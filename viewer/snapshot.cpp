@@ -522,23 +522,27 @@ cv::Mat RenderMapFromCamera(const MapData& map, const RenderOptions& options, co
   return renderer.Render(camera);
 }
 
+std::vector<std::string> SnapshotPaths(const RenderOptions& options, const std::string& out_path) {
+  namespace fs = std::filesystem;
+  const fs::path target(out_path);
+  const std::string extension = target.has_extension() ? target.extension().string() : ".png";
+  if (options.view != ViewPreset::kOrbit) return {target.has_extension() ? out_path : out_path + extension};
+  std::vector<std::string> paths;
+  for (int k = 0; k < options.orbit_frames; ++k) {
+    char suffix[16];
+    std::snprintf(suffix, sizeof suffix, "_%03d", k);
+    paths.push_back((target.parent_path() / (target.stem().string() + suffix + extension)).string());
+  }
+  return paths;
+}
+
 SnapshotResult RenderSnapshot(const MapData& map, const RenderOptions& options, const std::string& out_path) {
   options.Check();
   namespace fs = std::filesystem;
   if (out_path.empty()) throw ConfigError("render: no output path");
   const SceneExtras extras = LoadSceneExtras(options);
   const fs::path target(out_path);
-  const std::string extension = target.has_extension() ? target.extension().string() : ".png";
-  std::vector<std::string> paths;
-  if (options.view == ViewPreset::kOrbit) {
-    for (int k = 0; k < options.orbit_frames; ++k) {
-      char suffix[16];
-      std::snprintf(suffix, sizeof suffix, "_%03d", k);
-      paths.push_back((target.parent_path() / (target.stem().string() + suffix + extension)).string());
-    }
-  } else {
-    paths.push_back(target.has_extension() ? out_path : out_path + extension);
-  }
+  const std::vector<std::string> paths = SnapshotPaths(options, out_path);
   if (target.has_parent_path()) EnsureDirectory(target.parent_path().string());
 
   SnapshotResult result;

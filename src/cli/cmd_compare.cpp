@@ -18,6 +18,7 @@
 #include "cli/commands.h"
 #include "voom/core/atomic_file.h"
 #include "voom/core/error.h"
+#include "voom/core/output_set.h"
 #include "voom/core/timing.h"
 #include "voom/eval/image_compare.h"
 #include "voom/eval/transform_file.h"
@@ -165,6 +166,9 @@ int RunCompare(const CompareArgs& args) {
   if (IsPng(args.ref) != IsPng(args.test))
     throw InputError("compare: " + (IsPng(args.ref) ? args.ref : args.test) +
                      " is an image but the other file is not; compare images with images");
+  // Outputs of a voom run, export or render killed while swapping them in are finished first.
+  FinishPendingOutputs(args.ref);
+  FinishPendingOutputs(args.test);
   if (IsPng(args.ref)) return RunImageCompare(args);
 
   CompareOptions options;

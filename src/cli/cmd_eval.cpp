@@ -17,6 +17,7 @@
 
 #include "cli/commands.h"
 #include "voom/core/error.h"
+#include "voom/core/output_set.h"
 #include "voom/eval/object_eval.h"
 #include "voom/eval/report.h"
 #include "voom/eval/trajectory_eval.h"
@@ -73,6 +74,7 @@ int RunEval(const EvalArgs& args) {
     // Parse the delta before reading files so a typo fails fast.
     RpeOptions rpe_options;
     if (!args.no_rpe) rpe_options = ParseRpeDelta(args.rpe_delta);
+    FinishPendingOutputs(args.estimate);  // a run killed while swapping its outputs in is finished first
     const auto gt = ReadTumTrajectory(args.groundtruth);
     const auto est = ReadTumTrajectory(args.estimate);
     if (gt.empty()) throw InputError(args.groundtruth + ": no poses in the ground-truth trajectory");

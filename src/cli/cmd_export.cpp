@@ -70,6 +70,7 @@ int RunExport(const ExportArgs& args) {
     map.camera.Check(config_path + " (the camera)");
     source = args.sequence + " (every " + (args.frame_step == 1 ? std::string("frame") : std::to_string(args.frame_step) + "th frame") + ")";
   } else {
+    FinishPendingOutputs(args.map_path);
     map = LoadMapFile(args.map_path);
     map.camera.Check(args.map_path + " (the map's camera)");
     if (!args.poses.empty()) substitution = ReplaceKeyframePoses(trajectory, args.poses, args.max_dt, &map);

@@ -5,9 +5,11 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "cli/commands.h"
 #include "voom/core/error.h"
+#include "voom/core/output_set.h"
 #include "voom/core/timing.h"
 #include "voom/io/trajectory.h"
 #include "voom/map/map_data.h"
@@ -70,13 +72,27 @@ int RunRender(const RenderArgs& args) {
   if (fs::is_directory(args.out_path))
     throw InputError(args.out_path + ": is a directory; --out takes the PNG file to write (e.g. " +
                      (fs::path(args.out_path) / "snapshot.png").string() + ")");
+  // A run killed while swapping its outputs in is finished first (OutputSet).
+  FinishPendingOutputs(args.map_path);
+  if (!args.trajectory.empty()) FinishPendingOutputs(args.trajectory);
   for (const std::string& trajectory : {args.groundtruth, args.trajectory}) {
     if (!trajectory.empty() && ReadTumTrajectory(trajectory).empty())
       throw InputError(trajectory + ": no poses in the trajectory file");
   }
 
   const MapData map = LoadMapFile(args.map_path);
-  const viewer::SnapshotResult result = viewer::RenderSnapshot(map, options, args.out_path);
+  // The orbit's images replace an earlier orbit's together (OutputSet), like a run's files.
+  const fs::path out_path(args.out_path);
+  std::vector<std::string> names;
+  for (const std::string& path : viewer::SnapshotPaths(options, args.out_path))
+    names.push_back(fs::path(path).filename().string());
+  const std::uintmax_t image_bytes = std::uintmax_t(options.width) * options.height * 4;
+  OutputSet outputs(out_path.has_parent_path() ? out_path.parent_path().string() : ".", names,
+                    image_bytes * names.size());
+  viewer::SnapshotResult result =
+      viewer::RenderSnapshot(map, options, (fs::path(outputs.staging_dir()) / out_path.filename()).string());
+  outputs.Commit();
+  for (std::string& path : result.written) path = (out_path.parent_path() / fs::path(path).filename()).string();
   const double total_ms = MillisecondsSince(start);
   if (result.written.size() == 1) {
     std::printf("voom render: wrote %s (%dx%d)\n", result.written.front().c_str(), options.width, options.height);

@@ -45,11 +45,11 @@ struct RunArgs {
 const std::vector<std::string> kRunOutputs = {"trajectory.txt", "keyframes.txt", "map.voom", "objects.json",
                                               "stats.json", "snapshot.png"};
 
-// A rough upper bound of a run's outputs, for the free-space check before any work: the
-// map holds about 1000 keypoints with descriptors per keyframe (measured ~60 KB), at most
-// one keyframe per frame; the snapshot is an RGBA image at most.
+// A rough size of a run's outputs, for the free-space check before any work: about twice
+// what the real TUM chunk needs (1.2 MB map for 150 frames, 8 KB a frame); the snapshot
+// an RGBA image at most.
 std::uintmax_t RunOutputEstimate(size_t frames, bool snapshot) {
-  const std::uintmax_t per_frame = 64 * 1024 + 200;
+  const std::uintmax_t per_frame = 16 * 1024;
   return frames * per_frame + (snapshot ? std::uintmax_t(1280) * 960 * 4 : 0) + (1u << 20);
 }
 

@@ -8,10 +8,11 @@
 //   3. The record is applied: one rename per file (each replaces its old file atomically),
 //      removal of the members not staged, removal of the staging folder, then the record.
 // A kill before step 2 leaves the previous set untouched (plus a staging folder); a kill
-// after it leaves the record, and the next voom command writing a set into DIR applies
-// it again before anything else (every step can be repeated), so the folder holds the
-// new set. Only the few renames of step 3 can be cut; nothing else ever touches the
-// visible files. Staging folders and temporaries of dead processes are removed by the
+// after it leaves the record, and the next voom command writing a set into DIR, or
+// reading an output from it (FinishPendingOutputs), applies it again before anything else
+// (every step can be repeated), so the folder holds the new set. No single rename can
+// swap several files in a folder that also holds the user's files, so the few renames
+// of step 3 are the one window a kill can cut, and the record covers it. Staging folders and temporaries of dead processes are removed by the
 // next set; a process counts as dead when its pid is gone or was reused by a process
 // started after the file was last written. Only voom's own names are ever removed.
 #include "voom/core/output_set.h"
@@ -223,6 +224,15 @@ size_t RemoveStrayTemporaries(const std::string& dir, const std::function<bool(c
   return removed;
 }
 
+void FinishPendingOutputs(const std::string& output_file) {
+  const fs::path dir = fs::path(output_file).parent_path();
+  const fs::path record = (dir.empty() ? fs::path(".") : dir) / kRecordName;
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(record, ec))) return;
+  FolderLock lock(record.parent_path().string());
+  if (fs::exists(fs::symlink_status(record, ec))) ApplyRecord(record.parent_path(), ReadRecord(record));
+}
+
 OutputSet::OutputSet(std::string dir, std::vector<std::string> names, std::uintmax_t needed_bytes,
                      const std::vector<std::string>& other_outputs)
     : dir_(std::move(dir)), names_(std::move(names)) {
@@ -249,7 +259,7 @@ OutputSet::OutputSet(std::string dir, std::vector<std::string> names, std::uintm
 }
 
 OutputSet::~OutputSet() {
-  if (committed_) return;
+  if (record_written_) return;  // the set is committed; the record finishes what an error cut short
   std::error_code ec;
   fs::remove_all(staging_, ec);
   if (created_dir_) fs::remove(dir_, ec);  // only when empty: a folder this run made and left unused
@@ -270,9 +280,9 @@ void OutputSet::Commit() {
   FolderLock lock(dir_);
   Recover(dir_);  // a set committed by a process killed since this one started
   WriteRecord(dir_, record);
+  record_written_ = true;
   Step(0);
   ApplyRecord(dir_, record);
-  committed_ = true;
 }
 
 }  // namespace voom

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -135,17 +136,27 @@ std::vector<std::pair<std::string, std::function<bool()>>> KillPoints(const fs::
 // Kills `voom <args>` at every point; the folder (a copy of old_set plus a file of the user's)
 // holds the old or the new set each time, and after a complete run into it, only the new
 // set and the user's file.
-void KillAtEveryPoint(const std::string& args, const fs::path& victim, const FileSet& old_set,
-                      const FileSet& new_set, const std::vector<std::string>& staged) {
+void KillAtEveryPoint(const std::string& args, const std::string& reader, const fs::path& victim,
+                      const FileSet& old_set, const FileSet& new_set, const std::vector<std::string>& staged) {
   int killed = 0;
   for (const auto& [label, ready] : KillPoints(victim, staged)) {
     SCOPED_TRACE("killed at: " + label);
     CopyInto(old_set.dir, victim);
-    killed += KillWhen(SpawnVoom(args), ready);
+    const bool was_killed = KillWhen(SpawnVoom(args), ready);
+    killed += was_killed;
     const std::string which = WhichSet(victim, old_set, new_set);
-    // A kill inside the few renames of a commit leaves a commit record, which the next
-    // set applies first (checked below); anything else must be a whole set.
-    if (!fs::exists(victim / ".voom-commit")) EXPECT_TRUE(which == "old" || which == "new") << which;
+    std::printf("  %-28s %-14s -> %s%s\n", label.c_str(), was_killed ? "killed" : "(had finished)", which.c_str(),
+                fs::exists(victim / ".voom-commit") ? " + commit record" : "");
+    // A kill inside the few renames of a commit leaves the commit record, and any voom
+    // command reading from the folder (here: `reader`) finishes the swap first; anything
+    // else must be a whole set.
+    if (fs::exists(victim / ".voom-commit")) {
+      RunVoom(reader);
+      EXPECT_FALSE(fs::exists(victim / ".voom-commit"));
+      EXPECT_EQ(WhichSet(victim, old_set, new_set), "new");
+    } else {
+      EXPECT_TRUE(which == "old" || which == "new") << which;
+    }
     EXPECT_EQ(Read(victim / "notes.txt"), "the user's notes\n");
 
     const auto r = RunVoom(args);
@@ -190,7 +201,9 @@ TEST(OutputSets, KilledRunLeavesTheOldSetOrTheNewOne) {
   // the old one by all of them.
   const FileSet new_set{f.run_new.dir, {"trajectory.txt", "keyframes.txt", "map.voom", "objects.json"}};
   const fs::path victim = TempDir("victim");
-  KillAtEveryPoint("run --sequence " + f.sequence + " --sequential --out " + victim.string(), victim, f.run_old,
+  const std::string trajectory = (victim / "trajectory.txt").string();
+  KillAtEveryPoint("run --sequence " + f.sequence + " --sequential --out " + victim.string(),
+                   "eval --groundtruth " + trajectory + " --estimate " + trajectory + " --no-rpe", victim, f.run_old,
                    new_set, {"trajectory.txt", "map.voom", "stats.json"});
   EXPECT_EQ(nlohmann::json::parse(Read(victim / "stats.json"))["frames"], 40);
 }
@@ -210,7 +223,9 @@ TEST(OutputSets, KilledExportLeavesTheOldSetOrTheNewOne) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   ASSERT_NE(Read(old_set.dir / "dense.ply"), Read(new_set.dir / "dense.ply"));
   const fs::path victim = root / "victim";
-  KillAtEveryPoint("export --map " + new_map + " --out " + victim.string() + what, victim, old_set, new_set,
+  const std::string sparse = (victim / "sparse.ply").string();
+  KillAtEveryPoint("export --map " + new_map + " --out " + victim.string() + what,
+                   "compare " + sparse + " " + sparse, victim, old_set, new_set,
                    {"sparse.pcd", "dense.ply", "ellipsoids.mtl"});
 }
 
@@ -248,7 +263,7 @@ TEST(OutputSets, UnusableOutputFolderIsRefusedBeforeAnyWork) {
   const Fixture& f = Runs();
   const fs::path dir = TempDir("bad");
   std::ofstream(dir / "file") << "x";
-  for (const fs::path bad : {dir / "file", dir / "file" / "sub"}) {
+  for (const fs::path& bad : {dir / "file", dir / "file" / "sub"}) {
     auto r = RunVoom("run --sequence " + f.sequence + " --out " + bad.string());
     EXPECT_EQ(r.exit_code, 1) << r.output;
     EXPECT_NE(r.output.find(bad.string()), std::string::npos) << r.output;

@@ -124,8 +124,13 @@ TEST(OutputSet, EndedAtEveryStepLeavesTheOldSetOrTheNewOne) {
     }();
     // Before the renames the old set is untouched; only a cut in the renames mixes them,
     // and the record then says the new set won.
-    if (!fs::exists(dir / ".voom-commit")) EXPECT_EQ(visible, committed ? kNew : kOld);
-    else EXPECT_TRUE(committed);
+    const bool record = step >= 0 && step <= 4;
+    EXPECT_EQ(fs::exists(dir / ".voom-commit"), record);
+    if (step <= 0) {
+      EXPECT_EQ(visible, kOld);
+    } else if (step >= 4) {
+      EXPECT_EQ(visible, kNew);
+    }
     // The next set into the folder finishes or clears what the ended process left.
     { OutputSet next(dir.string(), kNames); }
     EXPECT_EQ(Contents(dir), committed ? kNew : kOld);
@@ -158,7 +163,7 @@ TEST(OutputSet, RemovesTemporariesOfDeadProcessesOnly) {
 TEST(OutputSet, RefusesFoldersItCannotUse) {
   const fs::path dir = test::TempDir("out");
   Write(dir / "file", "x");
-  for (const fs::path bad : {dir / "file", dir / "file" / "sub"}) {
+  for (const fs::path& bad : {dir / "file", dir / "file" / "sub"}) {
     try {
       OutputSet set(bad.string(), kNames);
       ADD_FAILURE() << bad << " accepted";

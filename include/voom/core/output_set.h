@@ -18,6 +18,11 @@ void CheckOutputFolder(const std::string& dir, std::uintmax_t needed_bytes);
 // Temporaries of a live process are kept. Returns how many were removed.
 size_t RemoveStrayTemporaries(const std::string& dir, const std::function<bool(const std::string&)>& is_output);
 
+// For commands reading one of voom's outputs (a map, a trajectory): completes a set a
+// killed voom had committed into the file's folder (a no-op, one stat(), when there is
+// none), so they never read a half-swapped set. Throws OutputError when it cannot.
+void FinishPendingOutputs(const std::string& output_file);
+
 class OutputSet {
  public:
   // `names`: the file names of the set (in `dir`, no sub-folders). Checks the folder
@@ -38,7 +43,8 @@ class OutputSet {
   const std::string& dir() const { return dir_; }
 
   // Swaps the set in: afterwards `dir` holds the staged files, and names of the set
-  // that were not staged (e.g. an optional snapshot) are gone.
+  // that were not staged (e.g. an optional snapshot) are gone. Throws OutputError; once
+  // the commit record is written, the next set into `dir` completes this one.
   void Commit();
 
  private:
@@ -46,7 +52,7 @@ class OutputSet {
   std::vector<std::string> names_;
   std::string staging_;
   bool created_dir_ = false;
-  bool committed_ = false;
+  bool record_written_ = false;
 };
 
 namespace output_set_internal {

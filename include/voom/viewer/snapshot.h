@@ -106,6 +106,9 @@ struct SnapshotResult {
   double write_ms = 0;               // PNG encoding and writing
   std::string gl_renderer;           // GL_RENDERER of the context used
 };
+// The files RenderSnapshot writes for `out_path`: it (".png" added without an extension),
+// or for the orbit view <stem>_000<ext> ... beside it.
+std::vector<std::string> SnapshotPaths(const RenderOptions& options, const std::string& out_path);
 // Loads the extras named in `options`, renders and writes `out_path` (or, for the orbit
 // view, <stem>_000<ext> ... beside it), each PNG written to a temporary name and renamed.
 // Throws InputError (inputs), ConfigError (options), RenderError (EGL/GL), OutputError.
