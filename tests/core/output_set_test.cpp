@@ -137,6 +137,19 @@ TEST(OutputSet, EndedAtEveryStepLeavesTheOldSetOrTheNewOne) {
   }
 }
 
+TEST(OutputSet, InterleavedSetsInOneFolderCommitWholeAndTheLastWins) {
+  const fs::path dir = test::TempDir("out");
+  WriteOldSet(dir);
+  OutputSet first(dir.string(), kNames);
+  OutputSet second(dir.string(), kNames);  // a live set's staging folder is left alone
+  WriteNewSet(first);
+  for (const auto& name : kNames) Write(second.Path(name), "second " + name);
+  second.Commit();
+  EXPECT_EQ(Read(dir / "c.json"), "second c.json");
+  first.Commit();
+  EXPECT_EQ(Contents(dir), kNew);
+}
+
 TEST(OutputSet, RemovesTemporariesOfDeadProcessesOnly) {
   const fs::path dir = test::TempDir("out");
   WriteOldSet(dir);

@@ -316,6 +316,11 @@ TEST(RenderCli, OrbitWritesNumberedFramesAndExtrasLoad) {
   }
   EXPECT_FALSE(fs::exists(dir + "/orbit_003.png"));
   EXPECT_FALSE(fs::exists(dir + "/orbit.png"));
+  // The images are written as one set (a staging folder swapped in): none of it stays behind,
+  // and the output lists the final paths.
+  for (const auto& entry : fs::directory_iterator(dir))
+    EXPECT_NE(entry.path().filename().string()[0], '.') << entry.path();
+  EXPECT_NE(r.output.find(dir + "/orbit_000.png"), std::string::npos) << r.output;
 }
 
 TEST(RenderCli, BadEglPlatformFailsCleanly) {
@@ -367,6 +372,14 @@ TEST(RenderCli, MissingOrCorruptMapGivesAClearError) {
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("empty_gt.txt"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir + "/a.png"));
+  std::ofstream(dir + "/zero_gt.txt");  // not even a comment
+  r = test::RunVoom("render --map " + map + " --out " + dir + "/a.png --groundtruth " + dir + "/zero_gt.txt");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("zero_gt.txt"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir + "/a.png"));
+  // Nothing of a refused render is left in the folder (no staging folder, no temporaries).
+  for (const auto& entry : fs::directory_iterator(dir))
+    EXPECT_NE(entry.path().filename().string()[0], '.') << entry.path();
 }
 
 }  // namespace
