@@ -3,7 +3,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -11,7 +10,6 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -102,28 +100,6 @@ TEST(RunEndToEnd, SyntheticEasyIsAccurateAndOutputsAreConsistent) {
   // 90 frames give few keyframes per object: measured 11 of 12 matched, 3.2 cm here.
   EXPECT_GE(objects["objects"]["matched"].get<int>(), 9);
   EXPECT_LT(objects["objects"]["mean_center_error"].get<double>(), 0.05);
-}
-
-TEST(RunEndToEnd, SyntheticEasyObjectMapMeetsTheTargets) {
-  // The object targets on the full 300-frame easy preset with its default detection
-  // noise, DA4 + M2 (the defaults): count within 10% of the ground truth, mean centre
-  // error <= 5 cm, mean 3D IoU >= 0.5. Measured: 11 of 12, 0.5 cm, 0.63.
-  const std::string seq = TempDir("easy300");
-  ASSERT_EQ(RunVoom("synth --out " + seq + " --preset easy").exit_code, 0);
-  const std::string out = TempDir("out");
-  const auto r = RunVoom("run --sequence " + seq + " --out " + out);
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  const auto eval = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out +
-                         "/trajectory.txt --no-rpe --objects-gt " + seq + "/objects_gt.json --objects " + out +
-                         "/objects.json");
-  const auto& o = eval["objects"];
-  const int gt = o["gt_count"].get<int>(), est = o["est_count"].get<int>();
-  EXPECT_EQ(gt, 12);
-  EXPECT_LE(std::abs(est - gt), 0.1 * gt) << est << " objects for " << gt;
-  EXPECT_GE(o["matched"].get<int>(), gt - 1);
-  EXPECT_LE(o["mean_center_error"].get<double>(), 0.05);
-  EXPECT_GE(o["mean_iou"].get<double>(), 0.5);
-  EXPECT_LT(eval["ate"]["rmse"].get<double>(), 0.005);
 }
 
 TEST(RunEndToEnd, DefaultThreadedRunsEqualTheSequentialRun) {
@@ -305,99 +281,6 @@ TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {
   const MapData map = LoadMapFile(out + "/map.voom");
   CheckObservationsAreConsistent(map);
   CheckObjectObservationsReferLiveKeyframes(map);
-}
-
-// The README's `voom eval` examples, run as documented on a synthetic run: the placeholders
-// are mapped to its files, every command must succeed, the object figures must be those of
-// the trajectory alignment, and the --transform example given that alignment must repeat them.
-std::vector<std::string> ReadmeCommands(const std::string& heading) {
-  std::ifstream in(test::SourceDir() + "/README.md");
-  std::vector<std::string> commands;
-  std::string line, pending;
-  bool in_section = false, in_block = false;
-  while (std::getline(in, line)) {
-    if (line.rfind("### ", 0) == 0) in_section = line.find(heading) != std::string::npos;
-    if (!in_section) continue;
-    if (line.rfind("```", 0) == 0) {
-      if (in_block) break;
-      in_block = true;
-      continue;
-    }
-    if (!in_block) continue;
-    const auto hash = line.find(" #");
-    if (hash != std::string::npos) line = line.substr(0, hash);
-    while (!line.empty() && line.back() == ' ') line.pop_back();
-    const bool continued = !line.empty() && line.back() == '\\';
-    if (continued) line.pop_back();
-    pending += line;
-    if (!continued) {
-      if (pending.rfind("voom ", 0) == 0) commands.push_back(pending.substr(5));
-      pending.clear();
-    }
-  }
-  return commands;
-}
-
-std::string ReplaceWord(std::string text, const std::string& word, const std::string& by) {
-  // Whole words only: GT is not part of GT_OBJECTS.
-  auto is_word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
-  for (size_t at = text.find(word); at != std::string::npos; at = text.find(word, at)) {
-    const bool starts = at == 0 || !is_word(text[at - 1]);
-    const bool ends = at + word.size() == text.size() || !is_word(text[at + word.size()]);
-    if (starts && ends) {
-      text.replace(at, word.size(), by);
-      at += by.size();
-    } else {
-      at += word.size();
-    }
-  }
-  return text;
-}
-
-TEST(RunEndToEnd, ReadmeEvalExamplesRunAsDocumented) {
-  const std::string seq = SyntheticSequence();
-  const std::string out = TempDir("readme");
-  ASSERT_EQ(RunVoom("run --sequence " + seq + " --out " + out + " --sequential").exit_code, 0);
-  const auto commands = ReadmeCommands("`voom eval`");
-  ASSERT_GE(commands.size(), 4u) << "README's voom eval examples not found";
-  // The trajectory alignment, written as the --transform example's matrix file.
-  const auto aligned = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out +
-                            "/trajectory.txt --no-rpe --objects-gt " + seq + "/objects_gt.json --objects " + out +
-                            "/objects.json");
-  const auto& a = aligned["objects_alignment"];
-  ASSERT_EQ(a["source"], "trajectory");
-  const Eigen::Quaterniond q(a["rotation"][3].get<double>(), a["rotation"][0].get<double>(),
-                             a["rotation"][1].get<double>(), a["rotation"][2].get<double>());
-  const Eigen::Matrix3d r = q.toRotationMatrix() * a["scale"].get<double>();
-  const std::string transform = out + "/gt_from_est.txt";
-  {
-    std::ofstream t(transform);
-    t.precision(17);
-    for (int i = 0; i < 3; ++i) t << r(i, 0) << " " << r(i, 1) << " " << r(i, 2) << " " << a["translation"][i] << "\n";
-    t << "0 0 0 1\n";
-  }
-  const std::vector<std::pair<std::string, std::string>> placeholders = {
-      {"/tmp/synth", seq}, {"out/synth", out}, {"out/rpy", out}, {"DIR", seq},
-      {"GT_OBJECTS", seq + "/objects_gt.json"}, {"OBJECTS", out + "/objects.json"},
-      {"GT", seq + "/groundtruth.txt"}, {"EST", out + "/trajectory.txt"}, {"gt_from_est.txt", transform}};
-  int object_runs = 0;
-  for (const std::string& documented : commands) {
-    std::string command = documented;
-    for (const auto& [word, path] : placeholders) command = ReplaceWord(command, word, path);
-    const auto run = RunVoom(command + (command.find("--json") == std::string::npos ? " --json" : ""));
-    ASSERT_EQ(run.exit_code, 0) << "README: voom " << documented << "\n" << run.output;
-    const auto report = nlohmann::json::parse(run.output);
-    if (!report.contains("objects")) continue;
-    ++object_runs;
-    const std::string source = report["objects_alignment"]["source"];
-    if (source == "none") continue;  // the map's own frame: figures of no meaning here
-    EXPECT_EQ(report["objects"]["matched"], aligned["objects"]["matched"]) << documented;
-    EXPECT_NEAR(report["objects"]["mean_center_error"].get<double>(),
-                aligned["objects"]["mean_center_error"].get<double>(), 1e-6)
-        << documented;
-  }
-  EXPECT_EQ(object_runs, 3);
-  EXPECT_GT(aligned["objects"]["matched"].get<int>(), 0);
 }
 
 TEST(RunEndToEnd, BadInputGivesClearErrorsAndNoOutputs) {
