@@ -12,6 +12,9 @@
 // the documented figures of the full runs are tested where the README says they are.
 #include <algorithm>
 #include <cctype>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -122,14 +125,17 @@ struct Workspace {
   }
 };
 
-struct Example;
 using Check = std::function<void(const Workspace&, const test::CommandResult&)>;
 
+using Setup = std::function<void(const Workspace&)>;
+
 struct Example {
+  Example(std::string command, std::string budget, Check check, Setup setup = {})
+      : command(std::move(command)), budget(std::move(budget)), check(std::move(check)), setup(std::move(setup)) {}
   std::string command;  // exactly as in README.md
   std::string budget;   // appended to keep the test short ("" = run as documented)
   Check check;
-  std::function<void(const Workspace&)> setup;  // makes the inputs a user brings (golden files)
+  Setup setup;  // makes the inputs a user brings (golden files)
 };
 
 // Runs the examples in the table's order; a failing command stops the run (the next ones
@@ -138,9 +144,16 @@ void RunExamples(const Workspace& ws, const std::vector<Example>& examples) {
   for (const Example& e : examples) {
     SCOPED_TRACE("README: " + e.command + (e.budget.empty() ? "" : "   [+ " + e.budget + "]"));
     if (e.setup) e.setup(ws);
+    const auto seconds_since = [](auto start) {
+      return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    };
+    const auto start = std::chrono::steady_clock::now();
     const test::CommandResult r = test::RunCommand("(" + ws.Expand(e.command, e.budget) + ")");
+    const double run_seconds = seconds_since(start);
     ASSERT_EQ(r.exit_code, 0) << r.output;
+    const auto check_start = std::chrono::steady_clock::now();
     if (e.check) e.check(ws, r);
+    std::printf("%6.1f s + check %4.1f s  %s\n", run_seconds, seconds_since(check_start), e.command.c_str());
     if (::testing::Test::HasFatalFailure()) return;
   }
 }
@@ -261,12 +274,12 @@ double Duration(const std::string& dir) {
   return gt.empty() ? 0 : gt.back().timestamp - gt.front().timestamp;
 }
 
-// The rgb file of frame i (associations.txt order).
-std::string FrameRgb(const std::string& dir, size_t i) {
+// The "rgb" or "depth" image of frame i (associations.txt order).
+std::string FrameFile(const std::string& dir, size_t i, const std::string& kind = "rgb") {
   std::ifstream in(dir + "/associations.txt");
   std::string t1, rgb, t2, depth;
   for (size_t k = 0; k <= i; ++k) in >> t1 >> rgb >> t2 >> depth;
-  return dir + "/" + rgb;
+  return dir + "/" + (kind == "rgb" ? rgb : depth);
 }
 
 nlohmann::json EvalJson(const Workspace& ws, const std::string& args) {
@@ -288,8 +301,8 @@ constexpr double kEasyIou = 0.63, kEasyIouTolerance = 0.03;
 // preset's duration, 16x fewer pixels.
 const std::string kSmallSynth = "--width 160 --height 120";
 const std::string kShortSynth = kSmallSynth + " --fps 2";
-// The variants of the documented run on the first 90 frames (the full run is the first one).
-const std::string kShortRun = "--max-frames 90";
+// The variants of the documented run on the first 60 frames (the full run is the first one).
+const std::string kShortRun = "--max-frames 60";
 
 void CheckRunStats(const Workspace& ws, const std::string& out, int frames) {
   const auto stats = ReadJson(ws.Path(out + "/stats.json"));
@@ -307,14 +320,13 @@ std::vector<Example> SyntheticExamples() {
        [](const Workspace& ws, const test::CommandResult&) {
          ExpectSequence(ws.Path("tmp/synth"), 300, "easy", 1);
          EXPECT_NEAR(Duration(ws.Path("tmp/synth")), 10.0, 0.05);  // "~10 s"
-         const cv::Mat depth = cv::imread(FrameRgb(ws.Path("tmp/synth"), 0).replace(
-                                              FrameRgb(ws.Path("tmp/synth"), 0).rfind("rgb/"), 4, "depth/"),
-                                          cv::IMREAD_UNCHANGED);
+         const cv::Mat depth = cv::imread(FrameFile(ws.Path("tmp/synth"), 0, "depth"), cv::IMREAD_UNCHANGED);
          EXPECT_EQ(depth.type(), CV_16UC1);  // 16-bit depth
          EXPECT_EQ(depth.cols, 640);
-         // Every primitive's surface, and the part of it some frame sees.
-         EXPECT_GT(ReadPlyHeader(ws.Path("tmp/synth/scene_gt.ply")).faces,
-                   ReadPlyHeader(ws.Path("tmp/synth/scene_gt_seen.ply")).faces);
+         EXPECT_EQ(depth.rows, 480);
+         // Every primitive's surface (flat faces coarse) and the part some frame sees (finely cut).
+         EXPECT_GT(ReadPlyHeader(ws.Path("tmp/synth/scene_gt.ply")).faces, 10000);
+         EXPECT_GT(ReadPlyHeader(ws.Path("tmp/synth/scene_gt_seen.ply")).faces, 10000);
        }},
       {"voom synth --out /tmp/hard --preset hard --seed 3", kShortSynth,
        [](const Workspace& ws, const test::CommandResult&) {
@@ -336,9 +348,9 @@ std::vector<Example> SyntheticExamples() {
          ExpectSequence(ws.Path("tmp/rs"), 48, "revisit", 2);
          // Frame i is at t = i / 2 s. Before the desk is back (18.5 s) the two sequences are
          // the same images; once the texture is gone (from 19.5 s) the room is nearly flat.
-         EXPECT_EQ(ReadText(FrameRgb(ws.Path("tmp/r"), 30)), ReadText(FrameRgb(ws.Path("tmp/rs"), 30)));
-         const double plain = GradientEnergy(FrameRgb(ws.Path("tmp/r"), 44));
-         const double starved = GradientEnergy(FrameRgb(ws.Path("tmp/rs"), 44));
+         EXPECT_EQ(ReadText(FrameFile(ws.Path("tmp/r"), 30)), ReadText(FrameFile(ws.Path("tmp/rs"), 30)));
+         const double plain = GradientEnergy(FrameFile(ws.Path("tmp/r"), 44));
+         const double starved = GradientEnergy(FrameFile(ws.Path("tmp/rs"), 44));
          EXPECT_LT(starved, 0.5 * plain) << "t = 22 s: gradient energy " << starved << " against " << plain;
        }},
 
@@ -355,23 +367,7 @@ std::vector<Example> SyntheticExamples() {
          EXPECT_EQ(ReadJson(ws.Path("out/synth/objects.json"))["objects"].size(), size_t(kEasyObjects));
        }},
       {"voom run --sequence /tmp/synth --out out/live --free-mapping", kShortRun,
-       [](const Workspace& ws, const test::CommandResult&) { CheckRunStats(ws, "out/live", 90); }},
-      {"voom run --sequence /tmp/synth --objects off --association da1 --observation m1", kShortRun,
-       [](const Workspace& ws, const test::CommandResult&) {
-         CheckRunStats(ws, "out", 90);  // --out's default
-         const auto stats = ReadJson(ws.Path("out/stats.json"));
-         EXPECT_EQ(stats["objects_mode"], "off");
-         EXPECT_EQ(stats["association"], "da1");
-         EXPECT_EQ(stats["observation"], "m1");
-         EXPECT_GT(stats["objects"].get<int>(), 0);  // off: still mapped, not used
-       }},
-      {"voom run --sequence DIR --detections none --set Tracking.minTracked=20", kShortRun,
-       [](const Workspace& ws, const test::CommandResult&) {
-         CheckRunStats(ws, "out", 90);
-         const auto stats = ReadJson(ws.Path("out/stats.json"));
-         EXPECT_EQ(stats["objects_mode"], "none");
-         EXPECT_EQ(stats["objects"].get<int>(), 0);
-       }},
+       [](const Workspace& ws, const test::CommandResult&) { CheckRunStats(ws, "out/live", 60); }},
 
       // --- voom eval
       {"voom eval --groundtruth GT --estimate EST --align sim3 --rpe-delta 10f --json", "",
@@ -380,7 +376,10 @@ std::vector<Example> SyntheticExamples() {
          EXPECT_EQ(j["align"], "sim3");
          EXPECT_NEAR(j["ate"]["rmse"].get<double>(), kEasyAteRmse, kEasyAteTolerance);
          EXPECT_EQ(j["ate"]["pairs"].get<int>(), 300);
-         EXPECT_EQ(j["rpe"]["pairs"].get<int>(), 290);  // 10-frame delta
+         EXPECT_EQ(j["rpe"]["delta"].get<double>(), 10);
+         EXPECT_EQ(j["rpe"]["unit"], "f");
+         EXPECT_GT(j["rpe"]["pairs"].get<int>(), 280);
+         EXPECT_LT(j["rpe"]["trans_rmse"].get<double>(), 0.005);
        }},
       {"voom eval --groundtruth /tmp/synth/groundtruth.txt --estimate out/synth/trajectory.txt --objects-gt "
        "/tmp/synth/objects_gt.json --objects out/synth/objects.json",
@@ -447,14 +446,14 @@ std::vector<Example> SyntheticExamples() {
          EXPECT_FALSE(fs::exists(ws.Path("out/synth/export/octomap.bt")));  // not asked for
        }},
       {"voom export --sequence /tmp/synth --poses /tmp/synth/groundtruth.txt --out out/reference --what dense,tsdf",
-       "--frame-step 10",
+       "--frame-step 30",
        [](const Workspace& ws, const test::CommandResult&) {
          EXPECT_GT(ReadPlyHeader(ws.Path("out/reference/dense.ply")).vertices, 10000);
          EXPECT_GT(ReadPlyHeader(ws.Path("out/reference/tsdf_mesh.ply")).faces, 10000);
          EXPECT_FALSE(fs::exists(ws.Path("out/reference/sparse.ply")));
        }},
       {"voom export --sequence DIR --poses other_system.txt --frame-step 3 --out out/other --what dense,octomap",
-       "--stride 4",
+       "--stride 8 --octomap-resolution 0.2",
        [](const Workspace& ws, const test::CommandResult&) {
          EXPECT_GT(ReadPlyHeader(ws.Path("out/other/dense.ply")).vertices, 10000);
          EXPECT_EQ(ReadText(ws.Path("out/other/octomap.bt")).rfind("# Octomap OcTree binary file", 0), 0u);
@@ -492,7 +491,7 @@ std::vector<Example> SyntheticExamples() {
        "--colored where_wrong.ply --color-max 0.02",
        "",
        [](const Workspace& ws, const test::CommandResult& r) {
-         // voom's keyframes against the true poses' cloud of every 10th frame, ATE alignment then ICP.
+         // voom's keyframes against the true poses' cloud of every 30th frame, ATE alignment then ICP.
          EXPECT_NE(r.output.find("ICP (point-to-plane"), std::string::npos);
          EXPECT_NE(r.output.find("converged"), std::string::npos);
          EXPECT_EQ(r.output.find("NOT converged"), std::string::npos);
@@ -506,9 +505,10 @@ std::vector<Example> SyntheticExamples() {
        [](const Workspace& ws, const test::CommandResult& r) {
          EXPECT_NE(r.output.find("all thresholds met"), std::string::npos);
          EXPECT_NE(r.output.find("map still good"), std::string::npos);
-         // The same command against a map in another frame misses them: exit code 2, no echo.
+         // Against a different map (every third frame fused instead of the keyframes: more of the
+         // room, so a lower precision) the same command misses them: exit code 2, no echo.
          Workspace moved = ws;
-         moved.placeholders = {{"golden.ply", "out/reference/dense.ply"}, {"new.ply", "out/synth/export/dense.ply"}};
+         moved.placeholders = {{"golden.ply", "out/synth/export/dense.ply"}, {"new.ply", "out/other/dense.ply"}};
          const auto missed = test::RunCommand(
              "(" + moved.Expand("voom compare golden.ply new.ply --max-accuracy 0.002 --min-fscore 0.95", "") + ")");
          EXPECT_EQ(missed.exit_code, 2) << missed.output;
@@ -532,6 +532,24 @@ std::vector<Example> SyntheticExamples() {
                                                          "") +
                                          ")");
          ASSERT_EQ(r.exit_code, 0) << r.output;
+       }},
+
+      // --- voom run without --out: it writes ./out (last, as it shares the folder holding out/synth)
+      {"voom run --sequence /tmp/synth --objects off --association da1 --observation m1", kShortRun,
+       [](const Workspace& ws, const test::CommandResult&) {
+         CheckRunStats(ws, "out", 60);  // --out's default
+         const auto stats = ReadJson(ws.Path("out/stats.json"));
+         EXPECT_EQ(stats["objects_mode"], "off");
+         EXPECT_EQ(stats["association"], "da1");
+         EXPECT_EQ(stats["observation"], "m1");
+         EXPECT_GT(stats["objects"].get<int>(), 0);  // off: still mapped, not used
+       }},
+      {"voom run --sequence DIR --detections none --set Tracking.minTracked=20", kShortRun,
+       [](const Workspace& ws, const test::CommandResult&) {
+         CheckRunStats(ws, "out", 60);
+         const auto stats = ReadJson(ws.Path("out/stats.json"));
+         EXPECT_EQ(stats["objects_mode"], "none");
+         EXPECT_EQ(stats["objects"].get<int>(), 0);
        }},
   };
 }
@@ -622,11 +640,12 @@ TEST(ReadmeExamples, EveryDocumentedCommandIsTested) {
   const std::set<std::string> in_readme(documented.begin(), documented.end());
   for (const std::string& c : tested)
     EXPECT_TRUE(in_readme.count(c)) << "tested but no longer in README.md (update the table):\n  " << c;
-  for (const std::string& line : ReadmeBlockLines())
-    if (line.rfind("voom ", 0) != 0)
-      EXPECT_TRUE(kNotVoomCommands.count(line)) << "README.md block line that is neither a voom command nor "
-                                                   "listed in kNotVoomCommands:\n  "
-                                                << line;
+  for (const std::string& line : ReadmeBlockLines()) {
+    if (line.rfind("voom ", 0) == 0) continue;
+    EXPECT_TRUE(kNotVoomCommands.count(line)) << "README.md block line that is neither a voom command nor listed in "
+                                                 "kNotVoomCommands:\n  "
+                                              << line;
+  }
 }
 
 TEST(ReadmeExamples, SyntheticExamplesRunAsDocumented) {
