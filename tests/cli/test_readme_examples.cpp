@@ -10,7 +10,6 @@
 // Some commands get a few arguments appended (`budget`) so the whole test stays short:
 // those generate or process a lower-resolution / shorter version of the documented data;
 // the documented figures of the full runs are tested where the README says they are.
-#include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -18,7 +17,6 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <map>
 #include <regex>
 #include <set>
 #include <sstream>
