@@ -80,7 +80,7 @@ size_t WriteEllipsoidMeshes(const MapData& map, const std::string& ply_path,
   for (const ObjectData& object : map.objects) {
     if (!object.center.allFinite() || !object.axes.allFinite() || !(object.axes.minCoeff() > 0) ||
         !object.rotation.coeffs().allFinite()) {
-      throw InputError("object " + std::to_string(object.id) +
+      throw InputError(map.MessagePrefix() + "object " + std::to_string(object.id) +
                        ": centre, axes or rotation not finite or axes not positive");
     }
     meshes.push_back(MakeEllipsoidMesh(object.center, object.axes, object.rotation, slices, stacks));

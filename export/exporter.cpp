@@ -117,7 +117,7 @@ void ExportOptions::Check() const {
 std::string ResolveSequenceDir(const MapData& map, const std::string& override_dir) {
   const std::string dir = override_dir.empty() ? map.sequence_dir : override_dir;
   if (dir.empty()) {
-    throw InputError("the map does not name its sequence folder; pass --sequence DIR");
+    throw InputError(map.MessagePrefix() + "the map does not name its sequence folder; pass --sequence DIR");
   }
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
@@ -129,7 +129,7 @@ std::string ResolveSequenceDir(const MapData& map, const std::string& override_d
 }
 
 void CheckKeyframeImages(const MapData& map, const std::string& sequence_dir) {
-  if (map.keyframes.empty()) throw InputError("the map has no keyframes: nothing to fuse");
+  if (map.keyframes.empty()) throw InputError(map.MessagePrefix() + "the map has no keyframes: nothing to fuse");
   std::error_code ec;
   for (const KeyframeData& keyframe : map.keyframes) {
     for (const std::string& path :
@@ -140,7 +140,7 @@ void CheckKeyframeImages(const MapData& map, const std::string& sequence_dir) {
       }
     }
     if (!keyframe.world_from_cam.IsFinite()) {
-      throw InputError("keyframe " + std::to_string(keyframe.id) + ": pose is not finite");
+      throw InputError(map.MessagePrefix() + "keyframe " + std::to_string(keyframe.id) + ": pose is not finite");
     }
   }
 }
@@ -159,7 +159,7 @@ std::vector<ProductReport> ExportMap(const MapData& map, const std::string& sequ
                                      const std::vector<ExportProduct>& products,
                                      const ExportOptions& options) {
   options.Check();
-  map.camera.Check("map camera");
+  map.camera.Check(map.source.empty() ? "map camera" : map.source + " (the map's camera)");
   bool needs_images = false;
   for (ExportProduct p : products) {
     needs_images |= p == ExportProduct::kDense || p == ExportProduct::kOctomap || p == ExportProduct::kTsdf;

@@ -1,7 +1,10 @@
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
+#include <string_view>
 
 #include <cereal/archives/binary.hpp>
 #include <cereal/types/array.hpp>
@@ -86,9 +89,164 @@ void serialize(Archive& ar, MapData& m) {
 }
 
 namespace {
+// Reading side: a cereal archive over the payload in memory that knows how many bytes
+// are left. Every length prefix is checked against them (and against a stated maximum)
+// before the list or string is allocated, so a crafted count costs nothing: a map file
+// of N bytes never allocates more than a small multiple of N.
+class PayloadError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class BoundedInputArchive : public cereal::InputArchive<BoundedInputArchive, cereal::AllowEmptyClassElision> {
+ public:
+  explicit BoundedInputArchive(std::string_view bytes)
+      : InputArchive(this), next_(bytes.data()), left_(bytes.size()) {}
+
+  void loadBinary(void* out, size_t n) {
+    if (n > left_) throw PayloadError("it ends inside a value (" + std::to_string(n) + " bytes needed, " +
+                                      std::to_string(left_) + " left)");
+    std::memcpy(out, next_, n);
+    next_ += n;
+    left_ -= n;
+  }
+  size_t left() const { return left_; }
+
+  // A length prefix for `what`, each entry taking at least `min_bytes` in the payload.
+  size_t LoadCount(const char* what, size_t min_bytes, uint64_t max_count) {
+    uint64_t count = 0;
+    loadBinary(&count, sizeof(count));
+    if (count > max_count)
+      throw PayloadError(std::string(what) + ": " + std::to_string(count) + " entries, more than the limit of " +
+                         std::to_string(max_count));
+    if (min_bytes > 0 && count > left_ / min_bytes)
+      throw PayloadError(std::string(what) + ": the file claims " + std::to_string(count) + " entries of at least " +
+                         std::to_string(min_bytes) + " bytes but only " + std::to_string(left_) + " bytes are left");
+    return size_t(count);
+  }
+
+ private:
+  const char* next_;
+  size_t left_;
+};
+
+// Limits on what one map may hold. Lists: ids and keypoint indices are 32-bit in
+// places. Strings: paths, at most PATH_MAX.
+constexpr uint64_t kMaxListEntries = std::numeric_limits<int32_t>::max();
+constexpr uint64_t kMaxStringBytes = 4096;
+
+template <class T>
+std::enable_if_t<std::is_arithmetic<T>::value> CEREAL_LOAD_FUNCTION_NAME(BoundedInputArchive& ar, T& t) {
+  ar.loadBinary(&t, sizeof(t));
+}
+template <class T>
+void CEREAL_LOAD_FUNCTION_NAME(BoundedInputArchive& ar, cereal::BinaryData<T>& data) {
+  ar.loadBinary(data.data, size_t(data.size));
+}
+
+// What a list of T is called in messages.
+template <class T> constexpr const char* kListName = "list";
+template <> constexpr const char* kListName<KeyframeData> = "keyframes";
+template <> constexpr const char* kListName<KeypointData> = "keypoints";
+template <> constexpr const char* kListName<Descriptor> = "descriptors";
+template <> constexpr const char* kListName<int64_t> = "ids";
+template <> constexpr const char* kListName<MapPointData> = "map points";
+template <> constexpr const char* kListName<PointObservationData> = "point observations";
+template <> constexpr const char* kListName<CovisibilityEdgeData> = "covisibility edges";
+template <> constexpr const char* kListName<ObjectObservationData> = "object observations";
+template <> constexpr const char* kListName<ObjectData> = "objects";
+
+// Fewest payload bytes a T can take: the size of a default T (empty lists and strings).
+template <class T>
+size_t MinSerializedBytes() {
+  static const size_t bytes = [] {
+    std::ostringstream out(std::ios::binary);
+    cereal::BinaryOutputArchive ar(out);
+    ar(T{});
+    return out.str().size();
+  }();
+  return bytes;
+}
+
+// More specialised than cereal's own vector and string loads, so they win for this archive.
+template <class T, class A>
+void CEREAL_LOAD_FUNCTION_NAME(BoundedInputArchive& ar, std::vector<T, A>& list) {
+  const size_t count = ar.LoadCount(kListName<T>, MinSerializedBytes<T>(), kMaxListEntries);
+  list.resize(count);
+  if constexpr (std::is_arithmetic<T>::value) {
+    ar.loadBinary(list.data(), count * sizeof(T));
+  } else {
+    for (T& entry : list) ar(entry);
+  }
+}
+template <class C, class Traits, class A>
+void CEREAL_LOAD_FUNCTION_NAME(BoundedInputArchive& ar, std::basic_string<C, Traits, A>& text) {
+  static_assert(sizeof(C) == 1, "narrow strings only");
+  const size_t count = ar.LoadCount("a path", 1, kMaxStringBytes);
+  text.resize(count);
+  ar.loadBinary(text.data(), count);
+}
+
+// Contents: what the file holds must be usable by every reader (export, render), so a
+// crafted value is refused here, naming the file, not deep inside a product.
+void CheckMapContents(const MapData& map, const std::string& path) {
+  try {
+    map.camera.Check(path + " (the map's camera)");
+  } catch (const ConfigError& e) {
+    throw InputError(e.what());
+  }
+  const auto bad = [&](const std::string& what) { throw InputError(path + ": " + what); };
+  if (!(std::isfinite(map.depth_map_factor) && map.depth_map_factor > 0)) bad("DepthMapFactor must be a positive number");
+  if (!(std::isfinite(map.bf) && map.bf > 0)) bad("Camera.bf must be a positive number");
+  const auto finite = [](std::initializer_list<double> values) {
+    for (double v : values)
+      if (!std::isfinite(v)) return false;
+    return true;
+  };
+  for (size_t k = 0; k < map.keyframes.size(); ++k) {
+    const KeyframeData& kf = map.keyframes[k];
+    const std::string where = "keyframe " + std::to_string(kf.id) + " (entry " + std::to_string(k) + "): ";
+    if (!std::isfinite(kf.timestamp)) bad(where + "timestamp is not finite");
+    if (!kf.world_from_cam.IsFinite()) bad(where + "pose is not finite");
+    if (kf.descriptors.size() != kf.keypoints.size() || kf.keypoint_point_ids.size() != kf.keypoints.size())
+      bad(where + std::to_string(kf.keypoints.size()) + " keypoints but " + std::to_string(kf.descriptors.size()) +
+          " descriptors and " + std::to_string(kf.keypoint_point_ids.size()) + " map point ids");
+    for (const KeypointData& p : kf.keypoints) {
+      if (!finite({p.u, p.v, p.angle, p.depth, p.u_right})) bad(where + "a keypoint is not finite");
+    }
+  }
+  for (size_t i = 0; i < map.points.size(); ++i) {
+    const MapPointData& p = map.points[i];
+    if (!p.position.allFinite() || !p.normal.allFinite() || !finite({p.min_distance, p.max_distance}))
+      bad("map point " + std::to_string(p.id) + " (entry " + std::to_string(i) + "): position, normal or distances not finite");
+  }
+  for (const auto* graph : {&map.covisibility, &map.object_covisibility}) {
+    for (const CovisibilityEdgeData& e : *graph) {
+      if (e.weight < 0)
+        bad("covisibility edge " + std::to_string(e.keyframe_a) + "-" + std::to_string(e.keyframe_b) +
+            ": negative weight " + std::to_string(e.weight));
+    }
+  }
+  for (size_t i = 0; i < map.objects.size(); ++i) {
+    const ObjectData& o = map.objects[i];
+    const std::string where = "object " + std::to_string(o.id) + " (entry " + std::to_string(i) + "): ";
+    if (!o.center.allFinite() || !o.axes.allFinite() || !(o.axes.minCoeff() > 0) || !o.rotation.coeffs().allFinite() ||
+        !(o.rotation.norm() > 0) || !std::isfinite(o.score))
+      bad(where + "centre, axes, rotation or score not finite, or axes not positive");
+    for (const ObjectObservationData& ob : o.observations) {
+      bool ok = std::isfinite(ob.score);
+      for (double v : ob.ellipse) ok &= std::isfinite(v);
+      for (double v : ob.box) ok &= std::isfinite(v);
+      if (!ok) bad(where + "an observation's score, ellipse or box is not finite");
+    }
+  }
+}
+}  // namespace
+
+namespace {
 constexpr char kMagic[8] = {'V', 'O', 'O', 'M', 'M', 'A', 'P', '1'};
 
-uint64_t Fnv1a(const std::string& data) {
+uint64_t Fnv1a(std::string_view data) {
   uint64_t h = 1469598103934665603ull;
   for (unsigned char c : data) {
     h ^= c;
@@ -126,42 +284,51 @@ void SaveMapFile(const std::string& path, const MapData& map) {
       true);
 }
 
+MapData ParseMapFile(const std::string& bytes, const std::string& path) {
+  uint32_t version = 0;
+  uint64_t size = 0, checksum = 0;
+  const size_t got = std::min(bytes.size(), sizeof(kMagic));
+  if (std::memcmp(bytes.data(), kMagic, got) != 0) throw InputError(path + ": not a voom map file (wrong magic)");
+  // A file that stops inside the magic is a truncated map (e.g. a copy cut short).
+  if (got < sizeof(kMagic)) throw InputError(path + ": map file is empty or truncated (" + std::to_string(got) + " bytes)");
+  const uint64_t header = sizeof(kMagic) + sizeof(version) + sizeof(size) + sizeof(checksum);
+  if (bytes.size() < header) throw InputError(path + ": truncated map file header");
+  std::memcpy(&version, bytes.data() + sizeof(kMagic), sizeof(version));
+  std::memcpy(&size, bytes.data() + sizeof(kMagic) + sizeof(version), sizeof(size));
+  std::memcpy(&checksum, bytes.data() + sizeof(kMagic) + sizeof(version) + sizeof(size), sizeof(checksum));
+  if (version != kMapFileVersion)
+    throw InputError(path + ": map file version " + std::to_string(version) + " is not supported (this voom reads version " +
+                     std::to_string(kMapFileVersion) + "); re-run `voom run` to rebuild the map");
+  if (bytes.size() - header != size) throw InputError(path + ": map file is truncated or has trailing data (corrupted)");
+  const std::string_view payload = std::string_view(bytes).substr(header);
+  if (Fnv1a(payload) != checksum) throw InputError(path + ": map file checksum mismatch (corrupted)");
+  MapData map;
+  try {
+    BoundedInputArchive ar(payload);
+    ar(map);
+    if (ar.left() != 0) throw PayloadError(std::to_string(ar.left()) + " bytes after the map's last section");
+  } catch (const std::exception& e) {
+    throw InputError(path + ": map file payload is corrupted (" + std::string(e.what()) + ")");
+  }
+  CheckMapContents(map, path);
+  map.source = path;
+  return map;
+}
+
 MapData LoadMapFile(const std::string& path) {
   if (std::filesystem::is_directory(path)) throw InputError(path + ": is a directory, not a map file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open map file");
-  char magic[8];
-  uint32_t version = 0;
-  uint64_t size = 0, checksum = 0;
-  in.read(magic, sizeof(magic));
-  const auto got = size_t(in.gcount());
-  if (std::memcmp(magic, kMagic, got) != 0) throw InputError(path + ": not a voom map file (wrong magic)");
-  // A file that stops inside the magic is a truncated map (e.g. a copy cut short).
-  if (got < sizeof(kMagic)) throw InputError(path + ": map file is empty or truncated (" + std::to_string(got) + " bytes)");
-  in.read(reinterpret_cast<char*>(&version), sizeof(version));
-  in.read(reinterpret_cast<char*>(&size), sizeof(size));
-  in.read(reinterpret_cast<char*>(&checksum), sizeof(checksum));
-  if (!in) throw InputError(path + ": truncated map file header");
-  if (version != kMapFileVersion)
-    throw InputError(path + ": map file version " + std::to_string(version) + " is not supported (this voom reads version " +
-                     std::to_string(kMapFileVersion) + "); re-run `voom run` to rebuild the map");
-  in.seekg(0, std::ios::end);
-  const auto end = uint64_t(in.tellg());
-  const uint64_t header = sizeof(kMagic) + sizeof(version) + sizeof(size) + sizeof(checksum);
-  if (end < header || end - header != size) throw InputError(path + ": map file is truncated or has trailing data (corrupted)");
-  in.seekg(std::streamoff(header));
-  std::string payload(size, '\0');
-  in.read(payload.data(), std::streamsize(size));
-  if (!in || Fnv1a(payload) != checksum) throw InputError(path + ": map file checksum mismatch (corrupted)");
-  MapData map;
-  try {
-    std::istringstream payload_stream(payload, std::ios::binary);
-    cereal::BinaryInputArchive ar(payload_stream);
-    ar(map);
-  } catch (const std::exception& e) {
-    throw InputError(path + ": map file payload is corrupted (" + std::string(e.what()) + ")");
+  std::string bytes(sizeof(kMagic), '\0');
+  in.read(bytes.data(), std::streamsize(bytes.size()));
+  bytes.resize(size_t(in.gcount()));
+  // Read the rest only of what starts like a map: another large file is refused unread.
+  if (bytes.size() == sizeof(kMagic) && std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) == 0) {
+    std::ostringstream rest(std::ios::binary);
+    rest << in.rdbuf();
+    bytes += rest.str();
   }
-  return map;
+  return ParseMapFile(bytes, path);
 }
 
 }  // namespace voom

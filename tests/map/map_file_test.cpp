@@ -1,8 +1,18 @@
 // map.voom: every field survives a save/load exactly; damaged files (truncated, a
 // flipped byte, wrong magic, another version, trailing bytes) are InputErrors that say
-// what is wrong, never a crash or a silently wrong map.
+// what is wrong, never a crash or a silently wrong map. Crafted files (valid checksum
+// over a payload cut short, flipped or with absurd counts) are refused before anything
+// large is allocated, and contents no reader can use are refused naming the file.
+#include <malloc.h>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <limits>
 #include <random>
@@ -14,6 +24,28 @@
 #include "support/test_support.h"
 #include "voom/core/error.h"
 #include "voom/map/map_data.h"
+
+// Live heap bytes while a parse runs (only when g_tracking): a structural bound on what
+// a crafted file can make the reader allocate, independent of the machine's load.
+namespace {
+std::atomic<bool> g_tracking{false};
+int64_t g_live = 0, g_peak = 0;
+}  // namespace
+
+void* operator new(size_t n) {
+  void* p = std::malloc(n == 0 ? 1 : n);
+  if (p == nullptr) throw std::bad_alloc();
+  if (g_tracking) {
+    g_live += int64_t(malloc_usable_size(p));
+    g_peak = std::max(g_peak, g_live);
+  }
+  return p;
+}
+void operator delete(void* p) noexcept {
+  if (p != nullptr && g_tracking) g_live -= int64_t(malloc_usable_size(p));
+  std::free(p);
+}
+void operator delete(void* p, size_t) noexcept { operator delete(p); }
 
 namespace voom {
 namespace {
@@ -55,6 +87,22 @@ Descriptor RandomDescriptor(std::mt19937& rng) {
   return d;
 }
 
+PinholeCamera Fr1Camera() {
+  PinholeCamera c;
+  c.fx = 517.306408;
+  c.fy = 516.469215;
+  c.cx = 318.643040;
+  c.cy = 255.313989;
+  c.k1 = 0.262383;
+  c.k2 = -0.953104;
+  c.p1 = -0.005358;
+  c.p2 = 0.002628;
+  c.k3 = 1.163314;
+  c.width = 640;
+  c.height = 480;
+  return c;
+}
+
 Eigen::Quaterniond RandomQuaternion(std::mt19937& rng) {
   std::normal_distribution<double> n(0, 1);
   return Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized();
@@ -67,17 +115,7 @@ MapData MakeMap(uint32_t seed) {
   std::uniform_real_distribution<double> u(-5, 5);
   std::uniform_real_distribution<float> uf(0, 640);
   MapData map;
-  map.camera.fx = 517.306408;
-  map.camera.fy = 516.469215;
-  map.camera.cx = 318.643040;
-  map.camera.cy = 255.313989;
-  map.camera.k1 = 0.262383;
-  map.camera.k2 = -0.953104;
-  map.camera.p1 = -0.005358;
-  map.camera.p2 = 0.002628;
-  map.camera.k3 = 1.163314;
-  map.camera.width = 640;
-  map.camera.height = 480;
+  map.camera = Fr1Camera();
   map.depth_map_factor = 5208;
   map.bf = 40.123;
   map.sequence_dir = "/data/tum/rgbd_dataset_freiburg1_rpy dir with spaces/ü";
@@ -256,6 +294,7 @@ TEST(MapFile, ManyPosesRoundTripBitExactly) {
   std::mt19937 rng(77);
   std::normal_distribution<double> n(0, 1);
   MapData map;
+  map.camera = Fr1Camera();
   for (int k = 0; k < 2000; ++k) {
     KeyframeData kf;
     kf.id = k;
@@ -278,6 +317,7 @@ TEST(MapFile, ManyPosesRoundTripBitExactly) {
 TEST(MapFile, EmptyMapRoundTrips) {
   const std::string path = test::TempDir("map") + "/empty.voom";
   MapData empty;
+  empty.camera = Fr1Camera();
   SaveMapFile(path, empty);
   const MapData back = LoadMapFile(path);
   EXPECT_TRUE(back.keyframes.empty());
@@ -424,6 +464,269 @@ TEST_F(DamagedMapFile, FailedSaveLeavesTheOldMap) {
   // The good file is untouched by a failed save elsewhere and still loads.
   EXPECT_EQ(ReadBytes(good_), bytes_);
   EXPECT_NO_THROW(LoadMapFile(good_));
+}
+
+// --- Crafted files: a valid header and checksum over a payload that lies ------------
+
+uint64_t Checksum(const std::string& payload) {
+  uint64_t h = 1469598103934665603ull;  // FNV-1a, as the format states
+  for (unsigned char c : payload) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+// A whole map file around `payload`, with its size and checksum recomputed.
+std::string FileAround(const std::string& payload) {
+  std::string file = "VOOMMAP1";
+  const uint32_t version = kMapFileVersion;
+  const uint64_t size = payload.size(), checksum = Checksum(payload);
+  file.append(reinterpret_cast<const char*>(&version), 4);
+  file.append(reinterpret_cast<const char*>(&size), 8);
+  file.append(reinterpret_cast<const char*>(&checksum), 8);
+  return file + payload;
+}
+
+std::string PayloadOf(const MapData& map) {
+  const std::string path = test::TempDir("crafted") + "/map.voom";
+  SaveMapFile(path, map);
+  return ReadBytes(path).substr(kHeaderBytes);
+}
+
+// Offset of the keyframe count in the payload: camera (9 doubles, 2 ints), depth factor,
+// bf, then the sequence folder (length + bytes).
+size_t KeyframeCountOffset(const MapData& map) { return 9 * 8 + 2 * 4 + 8 + 8 + 8 + map.sequence_dir.size(); }
+
+struct ParseOutcome {
+  bool loaded = false;
+  std::string error;      // the InputError's message when not loaded
+  int64_t peak_bytes = 0;  // heap bytes live at most during the parse
+  double seconds = 0;
+};
+
+constexpr const char* kCraftedName = "/crafted/map.voom";
+
+// Parses in memory (no file system in the loop); any exception but InputError fails.
+ParseOutcome Parse(const std::string& file) {
+  ParseOutcome out;
+  const auto start = std::chrono::steady_clock::now();
+  g_live = g_peak = 0;
+  g_tracking = true;
+  try {
+    ParseMapFile(file, kCraftedName);
+    out.loaded = true;
+  } catch (const InputError& e) {
+    out.error = e.what();
+  } catch (const std::exception& e) {
+    g_tracking = false;
+    ADD_FAILURE() << "not an InputError: " << e.what();
+  }
+  g_tracking = false;
+  out.peak_bytes = g_peak;
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+// The reader may hold the map it builds (about the payload's size in memory, a few
+// times that while a list is half read) and no more: 8x the file plus a fixed 64 KB.
+int64_t AllocationBound(const std::string& file) { return 8 * int64_t(file.size()) + (64 << 10); }
+
+void ExpectRefused(const ParseOutcome& r, const std::string& what) {
+  EXPECT_FALSE(r.loaded) << what;
+  EXPECT_TRUE(Contains(r.error, kCraftedName)) << what << ": " << r.error;
+}
+
+class CraftedMapFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    map_ = MakeMap(6);
+    payload_ = PayloadOf(map_);
+  }
+  MapData map_;
+  std::string payload_;
+};
+
+TEST_F(CraftedMapFile, TheValidPayloadParses) {
+  const std::string file = FileAround(payload_);
+  const ParseOutcome r = Parse(file);
+  ASSERT_TRUE(r.loaded) << r.error;
+  EXPECT_LE(r.peak_bytes, AllocationBound(file));
+  EXPECT_EQ(ParseMapFile(file, kCraftedName).source, kCraftedName);
+}
+
+TEST_F(CraftedMapFile, EveryTruncationIsRefused) {
+  // Every prefix of the payload, so every section boundary (and every point inside one).
+  for (size_t keep = 0; keep < payload_.size(); ++keep) {
+    const std::string file = FileAround(payload_.substr(0, keep));
+    const ParseOutcome r = Parse(file);
+    ExpectRefused(r, "payload cut at " + std::to_string(keep));
+    EXPECT_TRUE(Contains(r.error, "corrupted")) << keep << ": " << r.error;
+    ASSERT_LE(r.peak_bytes, AllocationBound(file)) << "payload cut at " << keep;
+  }
+}
+
+TEST_F(CraftedMapFile, TrailingBytesInsideThePayloadAreRefused) {
+  const ParseOutcome r = Parse(FileAround(payload_ + "x"));
+  ExpectRefused(r, "one byte more");
+  EXPECT_TRUE(Contains(r.error, "1 bytes after")) << r.error;
+}
+
+TEST_F(CraftedMapFile, HugeCountsAtEveryOffsetAreRefusedBeforeAllocating) {
+  // A count written over every offset hits each length prefix of the file (and lands in
+  // numbers elsewhere, which may load or be refused by the content checks).
+  for (uint64_t count : {uint64_t(50'000'000), uint64_t(1) << 32, ~uint64_t(0)}) {
+    for (size_t at = 0; at + 8 <= payload_.size(); ++at) {
+      std::string payload = payload_;
+      std::memcpy(payload.data() + at, &count, 8);
+      const std::string file = FileAround(payload);
+      const ParseOutcome r = Parse(file);
+      if (!r.loaded) {
+        EXPECT_TRUE(Contains(r.error, kCraftedName)) << at << ": " << r.error;
+      }
+      ASSERT_LE(r.peak_bytes, AllocationBound(file)) << "count " << count << " at " << at << ": " << r.error;
+    }
+  }
+}
+
+TEST_F(CraftedMapFile, FlippedBytesWithARecomputedChecksumNeverCrash) {
+  std::mt19937 rng(12);
+  for (int trial = 0; trial < 4000; ++trial) {
+    std::string payload = payload_;
+    for (int flips = 1 + trial % 3; flips > 0; --flips) {
+      const size_t at = rng() % payload.size();
+      payload[at] = trial % 2 ? char(rng()) : char(payload[at] ^ (1 << (rng() % 8)));
+    }
+    const std::string file = FileAround(payload);
+    const ParseOutcome r = Parse(file);
+    if (!r.loaded) {
+      EXPECT_TRUE(Contains(r.error, kCraftedName)) << "trial " << trial << ": " << r.error;
+    }
+    ASSERT_LE(r.peak_bytes, AllocationBound(file)) << "trial " << trial;
+  }
+}
+
+// A map of about the size of the one in the report (fr1_rpy: ~290 KB).
+MapData MediumMap() {
+  MapData map = MakeMap(9);
+  const KeyframeData model = map.keyframes[0];
+  map.keyframes.clear();
+  for (int k = 0; k < 180; ++k) {
+    KeyframeData kf = model;
+    kf.id = k;
+    map.keyframes.push_back(kf);
+  }
+  return map;
+}
+
+TEST(CraftedMapCounts, FiftyMillionKeyframesIsRefusedAtOnce) {
+  // The report's case: a header claiming 50 M keyframes took 17 s and 11 GB before the
+  // reader ran out of bytes.
+  const MapData map = MediumMap();
+  std::string payload = PayloadOf(map);
+  const size_t at = KeyframeCountOffset(map);
+  uint64_t stored = 0;
+  std::memcpy(&stored, payload.data() + at, 8);
+  ASSERT_EQ(stored, map.keyframes.size()) << "the keyframe count is not where the format puts it";
+  const uint64_t claimed = 50'000'000;
+  std::memcpy(payload.data() + at, &claimed, 8);
+  const std::string file = FileAround(payload);
+  const ParseOutcome r = Parse(file);
+  ExpectRefused(r, "50 M keyframes");
+  EXPECT_TRUE(Contains(r.error, "keyframes")) << r.error;
+  EXPECT_TRUE(Contains(r.error, "50000000")) << r.error;
+  EXPECT_LE(r.peak_bytes, 64 << 10) << "refused before the list is allocated";
+  std::printf("50 M keyframes in a %zu-byte map: refused in %.3f ms, %lld heap bytes at most\n", file.size(),
+              1e3 * r.seconds, static_cast<long long>(r.peak_bytes));
+  if (test::TimingAssertsEnabled()) {
+    EXPECT_LT(r.seconds, 1.0);
+  }
+
+  // The same file through `voom render` and `voom export`: exit 1, the file named, and
+  // the process stays small (peak RSS of the child, not a wall-clock bound).
+  const std::string dir = test::TempDir("crafted");
+  const std::string path = dir + "/kf50m.voom";
+  WriteBytes(path, file);
+  for (const std::string& args : {"render --map " + path + " --out " + dir + "/snap.png",
+                                  "export --map " + path + " --out " + dir + "/out --what sparse --quiet"}) {
+    const auto result = test::RunVoom(args);
+    EXPECT_EQ(result.exit_code, 1) << args << "\n" << result.output;
+    EXPECT_TRUE(Contains(result.output, path)) << result.output;
+    EXPECT_TRUE(Contains(result.output, "50000000")) << result.output;
+  }
+  rusage children{};
+  getrusage(RUSAGE_CHILDREN, &children);
+  EXPECT_LT(children.ru_maxrss, 200 * 1024) << "peak RSS of a child in KB";
+  EXPECT_FALSE(fs::exists(dir + "/snap.png"));
+}
+
+TEST(CraftedMapCounts, LongStringsAreRefused) {
+  MapData map = MakeMap(3);
+  std::string payload = PayloadOf(map);
+  const size_t at = KeyframeCountOffset(map) - 8 - map.sequence_dir.size();  // the sequence folder's length
+  const uint64_t claimed = 1 << 20;
+  std::memcpy(payload.data() + at, &claimed, 8);
+  const ParseOutcome r = Parse(FileAround(payload));
+  ExpectRefused(r, "1 MB path");
+  EXPECT_TRUE(Contains(r.error, "4096")) << r.error;
+}
+
+// --- Contents: what no reader can use is refused naming the file ------------------
+
+std::string SavedErrorOf(const MapData& map) {
+  const std::string path = test::TempDir("contents") + "/map.voom";
+  SaveMapFile(path, map);
+  const std::string msg = LoadErrorOf(path);
+  EXPECT_TRUE(Contains(msg, path)) << msg;
+  return msg;
+}
+
+TEST(MapFileContents, TheCameraIsCheckedLikeACameraFile) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  struct Case {
+    std::function<void(PinholeCamera&)> spoil;
+    const char* key;
+  };
+  for (const Case& c : std::vector<Case>{{[](PinholeCamera& k) { k.fx = 0; }, "Camera.fx"},
+                                         {[&](PinholeCamera& k) { k.cy = nan; }, "Camera.cy"},
+                                         {[&](PinholeCamera& k) { k.k2 = nan; }, "Camera.k1/k2/p1/p2/k3"},
+                                         {[](PinholeCamera& k) { k.width = 2147483647; }, "Camera.width"},
+                                         {[](PinholeCamera& k) { k.height = -1; }, "Camera.height"}}) {
+    MapData map = MakeMap(1);
+    c.spoil(map.camera);
+    const std::string msg = SavedErrorOf(map);
+    EXPECT_TRUE(Contains(msg, c.key)) << msg;
+    EXPECT_TRUE(Contains(msg, "the map's camera")) << msg;
+  }
+}
+
+TEST(MapFileContents, UnusableValuesAreRefusedNamingTheEntry) {
+  const double inf = std::numeric_limits<double>::infinity();
+  struct Case {
+    std::function<void(MapData&)> spoil;
+    const char* expect;
+  };
+  const std::vector<Case> cases = {
+      {[](MapData& m) { m.depth_map_factor = 0; }, "DepthMapFactor"},
+      {[&](MapData& m) { m.bf = inf; }, "Camera.bf"},
+      {[&](MapData& m) { m.keyframes[1].timestamp = inf; }, "keyframe 13 (entry 1): timestamp"},
+      {[&](MapData& m) { m.keyframes[2].world_from_cam = Rigid3(Eigen::Quaterniond::Identity(), {inf, 0, 0}); },
+       "keyframe 23 (entry 2): pose is not finite"},
+      {[](MapData& m) { m.keyframes[0].descriptors.pop_back(); }, "keyframe 3 (entry 0): 20 keypoints but 19 descriptors"},
+      {[](MapData& m) { m.keyframes[0].keypoint_point_ids.push_back(1); }, "21 map point ids"},
+      {[&](MapData& m) { m.keyframes[3].keypoints[4].v = float(inf); }, "keyframe 33 (entry 3): a keypoint"},
+      {[&](MapData& m) { m.points[5].normal.y() = inf; }, "map point 1005 (entry 5)"},
+      {[](MapData& m) { m.covisibility[1].weight = -3; }, "covisibility edge 13-23: negative weight -3"},
+      {[](MapData& m) { m.objects[1].axes.z() = 0; }, "object 8 (entry 1): centre, axes"},
+      {[](MapData& m) { m.objects[2].rotation.coeffs().setZero(); }, "object 9 (entry 2)"},
+      {[&](MapData& m) { m.objects[0].observations[1].ellipse[2] = inf; }, "object 7 (entry 0): an observation"},
+  };
+  for (const Case& c : cases) {
+    MapData map = MakeMap(2);
+    c.spoil(map);
+    const std::string msg = SavedErrorOf(map);
+    EXPECT_TRUE(Contains(msg, c.expect)) << msg;
+  }
 }
 
 }  // namespace

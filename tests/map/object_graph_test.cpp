@@ -142,8 +142,14 @@ TEST(ObjectGraph, RandomOperationsKeepTheGraphExact) {
     if (step % 50 == 49) ExpectConsistent(map, "random operations");
   }
   ExpectConsistent(map, "end of random operations");
-  const MapData data = map.ToData();
+  MapData data = map.ToData();
   ASSERT_FALSE(data.object_covisibility.empty());
+  // A saved map carries its camera (checked on load), as SlamSystem::ExportMap sets it.
+  data.camera.fx = data.camera.fy = 525;
+  data.camera.cx = 319.5;
+  data.camera.cy = 239.5;
+  data.camera.width = 640;
+  data.camera.height = 480;
   const std::filesystem::path path = std::filesystem::temp_directory_path() / "voom_object_graph_test.voom";
   SaveMapFile(path.string(), data);
   const MapData loaded = LoadMapFile(path.string());

@@ -86,6 +86,10 @@ struct MapData {
   std::vector<CovisibilityEdgeData> covisibility;         // point covisibility graph
   std::vector<CovisibilityEdgeData> object_covisibility;  // keyframes sharing objects
   std::vector<ObjectData> objects;
+  // Where the map came from (the file LoadMapFile read), for messages; not saved.
+  std::string source;
+  // "FILE: " for messages about the map's contents, or "" for a map built in memory.
+  std::string MessagePrefix() const { return source.empty() ? std::string() : source + ": "; }
 
   const KeyframeData* FindKeyframe(int64_t id) const;
 };
@@ -94,7 +98,12 @@ struct MapData {
 // cereal binary payload. Written atomically.
 constexpr uint32_t kMapFileVersion = 1;
 void SaveMapFile(const std::string& path, const MapData& map);
-// Throws InputError naming the file: missing, not a map, other version, corrupted.
+// Throws InputError naming the file: missing, not a map, other version, corrupted (a
+// length prefix beyond the bytes left is refused before allocating), or contents no
+// reader can use (the camera as a camera file is checked, non-finite poses, keypoint
+// lists of different lengths, objects with non-positive axes).
 MapData LoadMapFile(const std::string& path);
+// The same from the file's bytes in memory; `path` names it in messages.
+MapData ParseMapFile(const std::string& bytes, const std::string& path);
 
 }  // namespace voom
