@@ -13,6 +13,8 @@ endif()
 # alignment assumptions across that boundary is a known source of crashes.
 option(VOOM_NATIVE "Build with -march=native (not portable, see README)" OFF)
 option(VOOM_BUILD_TESTS "Build the gtest suite" ON)
+# libFuzzer targets in fuzz/ (clang++ only; bench/fuzz.sh builds and runs them).
+option(VOOM_FUZZ "Build the libFuzzer targets (clang++)" OFF)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(VOOM_NATIVE)
@@ -63,6 +65,10 @@ add_executable(voom ${VOOM_CLI_SOURCES})
 target_include_directories(voom PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(voom PRIVATE voom_eval voom_synth voom_mapping voom_tracking voom_export voom_viewer
   CLI11::CLI11)
+
+if(VOOM_FUZZ)
+  include(fuzz/CMakeLists.txt)
+endif()
 
 if(VOOM_BUILD_TESTS)
   enable_testing()

@@ -104,6 +104,7 @@ class BoundedInputArchive : public cereal::InputArchive<BoundedInputArchive, cer
       : InputArchive(this), next_(bytes.data()), left_(bytes.size()) {}
 
   void loadBinary(void* out, size_t n) {
+    if (n == 0) return;  // an empty list's data() may be null, and memcpy's must not be
     if (n > left_) throw PayloadError("it ends inside a value (" + std::to_string(n) + " bytes needed, " +
                                       std::to_string(left_) + " left)");
     std::memcpy(out, next_, n);

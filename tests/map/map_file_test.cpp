@@ -729,5 +729,22 @@ TEST(MapFileContents, UnusableValuesAreRefusedNamingTheEntry) {
   }
 }
 
+// Inputs bench/fuzz.sh found (tests/map/fuzz_regressions/; the UB they showed is seen
+// by a sanitizer build): each loads or is an InputError naming the file, never anything else.
+TEST(MapFileFuzzRegressions, EachLoadsOrIsAnInputError) {
+  const std::string dir = test::SourceDir() + "/tests/map/fuzz_regressions";
+  size_t files = 0;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    ++files;
+    const std::string path = entry.path().string();
+    try {
+      LoadMapFile(path);
+    } catch (const InputError& e) {
+      EXPECT_TRUE(Contains(e.what(), path)) << e.what();
+    }
+  }
+  EXPECT_GT(files, 0u);
+}
+
 }  // namespace
 }  // namespace voom
