@@ -18,7 +18,7 @@ namespace fs = std::filesystem;
 
 std::vector<std::pair<size_t, size_t>> AssociateTimestamps(const std::vector<double>& first,
                                                            const std::vector<double>& second,
-                                                           double max_dt) {
+                                                           double max_dt, const std::string& what) {
   // TUM associate.py: potential_matches = sorted((|a - b|, a, b) for all pairs with
   // |a - b| < max_dt), taken greedily, each timestamp once; the result sorted by (a, b).
   // Ties sort by the timestamps' values (Python tuple order), not by list position, so
@@ -37,12 +37,17 @@ std::vector<std::pair<size_t, size_t>> AssociateTimestamps(const std::vector<dou
   std::vector<double> sorted;
   sorted.reserve(order.size());
   for (size_t i : order) sorted.push_back(second[i]);
+  const size_t max_candidates = kMaxPairsPerTimestamp * (first.size() + second.size());
   for (size_t a = 0; a < first.size(); ++a) {
     const double pad = 2.0 * max_dt;
     auto lo = std::lower_bound(sorted.begin(), sorted.end(), first[a] - pad);
     for (auto it = lo; it != sorted.end() && *it <= first[a] + pad; ++it) {
       const double diff = std::abs(first[a] - *it);
-      if (diff < max_dt) candidates.push_back({diff, a, order[size_t(it - sorted.begin())]});
+      if (!(diff < max_dt)) continue;
+      if (candidates.size() == max_candidates)
+        throw InputError(what + ": more than " + std::to_string(kMaxPairsPerTimestamp) + " pairs per timestamp (on average) lie within " +
+                         std::to_string(max_dt) + " s of each other (duplicated timestamps, or a max_dt far above the frame spacing)");
+      candidates.push_back({diff, a, order[size_t(it - sorted.begin())]});
     }
   }
   std::sort(candidates.begin(), candidates.end(), [&](const Candidate& x, const Candidate& y) {
@@ -101,7 +106,7 @@ TumSequence TumSequence::Open(const std::string& dir, double max_dt) {
     std::vector<double> ta, tb;
     for (const auto& r : rgb) ta.push_back(r.time);
     for (const auto& d : depth) tb.push_back(d.time);
-    for (const auto& [a, b] : AssociateTimestamps(ta, tb, max_dt)) {
+    for (const auto& [a, b] : AssociateTimestamps(ta, tb, max_dt, rgb_list + " and " + depth_list)) {
       seq.entries_.push_back({rgb[a].time, rgb[a].path, depth[b].time, depth[b].path});
     }
     if (seq.entries_.empty() && !rgb.empty() && !depth.empty())

@@ -276,6 +276,24 @@ TEST(TumSequence, UnsynchronisedListsGiveAClearError) {
   EXPECT_TRUE(Contains(msg, "unsynchronised")) << msg;
 }
 
+TEST(TumSequence, DuplicatedTimestampsAreRefusedBeforeTheCandidatesGrow) {
+  // Two 64 KB lists of one timestamp: every pair within max_dt, 64 M candidates (60 s and
+  // 1.7 GB before the cap); now refused after 16 per timestamp, naming both lists.
+  const std::string dir = test::TempDir("dup_stamps");
+  std::string list;
+  for (int i = 0; i < 8000; ++i) list += "0 a.png\n";
+  WriteText(dir + "/rgb.txt", list);
+  WriteText(dir + "/depth.txt", list);
+  const std::string msg = InputErrorOf([&] { TumSequence::Open(dir); });
+  EXPECT_TRUE(Contains(msg, dir + "/rgb.txt and " + dir + "/depth.txt")) << msg;
+  EXPECT_TRUE(Contains(msg, "duplicated timestamps")) << msg;
+  // The same through the function: the bound is per timestamp, so real lists pass.
+  std::vector<double> a(100, 1.0), b(100, 1.0);
+  EXPECT_THROW(AssociateTimestamps(a, b, 0.02, "lists"), InputError);
+  for (size_t i = 0; i < a.size(); ++i) a[i] = b[i] = 1.0 + 0.033 * double(i);
+  EXPECT_EQ(AssociateTimestamps(a, b, 0.02).size(), a.size());
+}
+
 TEST(TumSequence, EmptySequencesAreErrors) {
   // Comment-only associations.txt.
   std::string dir = test::TempDir("empty_assoc");

@@ -23,10 +23,14 @@ struct StampedFile {
 
 // Associates two timestamp lists like the TUM `associate.py`: all pairs closer than
 // max_dt are sorted by time difference and taken greedily, each entry used once; the
-// result is sorted by the first list's time.
+// result is sorted by the first list's time. More than kMaxPairsPerTimestamp candidate
+// pairs per timestamp (duplicated timestamps, or a max_dt far above the frame spacing)
+// is an InputError starting with `what`: the candidates would grow as n * m.
+constexpr size_t kMaxPairsPerTimestamp = 16;
 std::vector<std::pair<size_t, size_t>> AssociateTimestamps(const std::vector<double>& first,
                                                            const std::vector<double>& second,
-                                                           double max_dt);
+                                                           double max_dt,
+                                                           const std::string& what = "timestamp lists");
 
 class TumSequence {
  public:
