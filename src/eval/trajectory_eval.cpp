@@ -127,7 +127,7 @@ AteResult ComputeAte(const std::vector<StampedPose>& groundtruth, const std::vec
   const SortedTrajectory est = Dedup(estimate);
   std::vector<double> est_shifted(est.stamps.size());
   for (size_t i = 0; i < est.stamps.size(); ++i) est_shifted[i] = est.stamps[i] + options.offset;
-  const auto matches = AssociateTimestamps(gt.stamps, est_shifted, options.max_dt);
+  const auto matches = AssociateTimestamps(gt.stamps, est_shifted, options.max_dt, "ATE: ground truth and estimate");
   if (matches.size() < 2) {
     throw InputError("ATE: only " + std::to_string(matches.size()) +
                      " ground-truth / estimate timestamp pairs lie within " + std::to_string(options.max_dt) +
