@@ -69,13 +69,19 @@ done
 printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n3 0 1 2\n' \
   >"$work/fuzz_ply/triangle.ply"
 
+# Inputs earlier runs found (kept as regression tests) seed the matching target too.
+cp "$root"/tests/map/fuzz_regressions/* "$work/fuzz_map_file/" 2>/dev/null || true
+cp "$root"/tests/viewer/fuzz_regressions/* "$work/fuzz_ply/" 2>/dev/null || true
+
 status=0
 for target in $targets; do
+  dict=()
+  [ -f "$root/fuzz/$target.dict" ] && dict=(-dict="$root/fuzz/$target.dict")
   echo "fuzz.sh: $target for ${seconds} s ($(ls "$work/$target" | wc -l) seeds)"
   # -rss_limit_mb: a reader must not need more than this for a 64 KB input.
   # TMPDIR: the targets write their input files under it, so they go with $work.
   if ! (cd "$work" && TMPDIR="$work" "$build/$target" "$work/$target" -max_total_time="$seconds" -max_len=65536 -timeout=10 \
-      -rss_limit_mb=1024 -artifact_prefix="$build/artifacts/$target-" -print_final_stats=1 \
+      -rss_limit_mb=1024 -artifact_prefix="$build/artifacts/$target-" -print_final_stats=1 "${dict[@]}" \
       >"$work/$target.log" 2>&1); then
     status=1
     echo "fuzz.sh: $target FOUND A PROBLEM (artifacts in $build/artifacts/):"

@@ -1,7 +1,9 @@
 #include "voom/viewer/ply_reader.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <limits>
 #include <fstream>
 #include <sstream>
 #include <vector>
@@ -122,6 +124,22 @@ class BodyReader {
   bool need_line_ = true;
 };
 
+// A double as float; finite values beyond float's range become +-inf (a plain cast is
+// undefined behaviour there).
+float ToFloat(double v) {
+  if (std::isfinite(v) && std::abs(v) > double(std::numeric_limits<float>::max()))
+    return v > 0 ? std::numeric_limits<float>::infinity() : -std::numeric_limits<float>::infinity();
+  return static_cast<float>(v);
+}
+
+// Fewest bytes one entry of the element takes in the body: binary, the sizes of its
+// values (a list at least its count); ascii, one character per value.
+size_t MinEntryBytes(const Element& element, bool binary) {
+  size_t bytes = 0;
+  for (const Property& p : element.properties) bytes += binary ? TypeSize(p.is_list ? p.count_type : p.type) : 1;
+  return bytes;
+}
+
 }  // namespace
 
 TriangleMesh ReadPly(const std::string& path) {
@@ -188,6 +206,20 @@ TriangleMesh ReadPly(const std::string& path) {
     }
   }
   if (!have_format) throw InputError(path + ": PLY header has no format line");
+  // Every count is checked against the bytes after the header before anything is
+  // reserved or looped over: a header claiming 10^18 vertices is refused at once.
+  const std::streampos body_start = in.tellg();
+  in.seekg(0, std::ios::end);
+  const uint64_t body_bytes = uint64_t(in.tellg() - body_start);
+  in.seekg(body_start);
+  for (const Element& element : elements) {
+    if (element.count == 0) continue;
+    const size_t min_bytes = MinEntryBytes(element, binary);
+    if (min_bytes == 0) throw InputError(path + ": PLY element '" + element.name + "' has entries but no properties");
+    if (element.count > body_bytes / min_bytes)
+      throw InputError(path + ": PLY element '" + element.name + "' claims " + std::to_string(element.count) +
+                       " entries but the body has only " + std::to_string(body_bytes) + " bytes (truncated file?)");
+  }
 
   TriangleMesh mesh;
   BodyReader body(in, binary, path, line_number);
@@ -228,9 +260,11 @@ TriangleMesh ReadPly(const std::string& path) {
         for (int j = 0; j < static_cast<int>(count); ++j) {
           const double v = body.Read(p.type);
           if (keep) {
-            if (v < 0 || v >= static_cast<double>(mesh.vertices.size())) {
-              throw InputError(body.Where() + ": PLY face refers to vertex " + std::to_string(static_cast<long long>(v)) +
-                               " of " + std::to_string(mesh.vertices.size()));
+            if (!(v >= 0 && v < static_cast<double>(mesh.vertices.size()))) {  // NaN too
+              std::ostringstream index;
+              index << v;
+              throw InputError(body.Where() + ": PLY face refers to vertex " + index.str() + " of " +
+                               std::to_string(mesh.vertices.size()));
             }
             polygon.push_back(static_cast<uint32_t>(v));
           }
@@ -241,8 +275,7 @@ TriangleMesh ReadPly(const std::string& path) {
       }
       body.EndElement();
       if (is_vertex) {
-        mesh.vertices.emplace_back(static_cast<float>(values[ix]), static_cast<float>(values[iy]),
-                                   static_cast<float>(values[iz]));
+        mesh.vertices.emplace_back(ToFloat(values[ix]), ToFloat(values[iy]), ToFloat(values[iz]));
         if (has_color) {
           auto channel = [&](int k) {
             const Type t = element.properties[k].type;

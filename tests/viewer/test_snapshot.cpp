@@ -2,6 +2,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
@@ -240,6 +241,60 @@ TEST(Ply, BadFilesGiveInputErrorsNamingTheFile) {
   expect_error("badindex.ply", header + "0 0 0\n1 1 1\n3 0 1 5\n", "vertex 5");
   expect_error("nan.ply", header + "0 zero 0\n1 1 1\n3 0 1 1\n", ":10:");
   EXPECT_THROW(ReadPly(dir + "/missing.ply"), InputError);
+}
+
+TEST(Ply, CraftedCountsAndValuesAreRefusedOrSafe) {
+  const std::string dir = test::TempDir("ply_crafted");
+  const auto write = [&](const std::string& name, const std::string& content) {
+    const std::string path = dir + "/" + name;
+    std::ofstream(path, std::ios::binary) << content;
+    return path;
+  };
+  const auto error_of = [](const std::string& path) -> std::string {
+    try {
+      ReadPly(path);
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "(loaded)";
+  };
+  // A count far beyond the body: refused before reserving (was a length_error / 10^18 loop).
+  std::string path = write("huge.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000000000\n"
+                                       "property float x\nproperty float y\nproperty float z\nend_header\n");
+  std::string msg = error_of(path);
+  EXPECT_NE(msg.find(path), std::string::npos) << msg;
+  EXPECT_NE(msg.find("claims 1000000000000000000 entries"), std::string::npos) << msg;
+  // Entries without properties would loop without reading a byte.
+  path = write("empty_element.ply", "ply\nformat ascii 1.0\nelement junk 1000000000000\nend_header\n");
+  msg = error_of(path);
+  EXPECT_NE(msg.find("no properties"), std::string::npos) << msg;
+  // A NaN face index passed the range check (then a cast to uint32_t, undefined).
+  const std::string header = "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\n"
+                             "property double z\nelement face 1\nproperty list uchar double vertex_indices\nend_header\n";
+  path = write("nan_index.ply", header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 nan\n");
+  msg = error_of(path);
+  EXPECT_NE(msg.find("refers to vertex nan"), std::string::npos) << msg;
+  // Coordinates beyond float's range load as infinities (a plain cast is undefined).
+  path = write("huge_coordinate.ply", header + "1e300 0 0\n-1e300 0 0\n0 1 0\n3 0 1 2\n");
+  const TriangleMesh mesh = ReadPly(path);
+  ASSERT_EQ(mesh.vertices.size(), 3u);
+  EXPECT_EQ(mesh.vertices[0].x(), std::numeric_limits<float>::infinity());
+  EXPECT_EQ(mesh.vertices[1].x(), -std::numeric_limits<float>::infinity());
+}
+
+// Inputs bench/fuzz.sh found (tests/viewer/fuzz_regressions/): each loads or is an
+// InputError naming the file.
+TEST(Ply, FuzzRegressionsLoadOrAreInputErrors) {
+  const std::string dir = test::SourceDir() + "/tests/viewer/fuzz_regressions";
+  if (!fs::is_directory(dir)) GTEST_SKIP() << "no fuzz regressions";
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const std::string path = entry.path().string();
+    try {
+      ReadPly(path);
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(BitmapFont, CoversEveryCocoNameAndGlyphsAreDistinct) {
