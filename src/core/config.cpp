@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -49,7 +50,12 @@ struct Loader {
     if (node.isInt()) {
       value = int(node);
     } else if (node.isReal() && double(node) == std::floor(double(node))) {
-      value = int(double(node));
+      // Whole reals only within int's range: converting inf or 1e10 to int is undefined.
+      const double real = double(node);
+      if (!(std::abs(real) <= double(std::numeric_limits<int>::max())))
+        Fail(key, "must be an integer in [" + std::to_string(std::numeric_limits<int>::min()) + ", " +
+                      std::to_string(std::numeric_limits<int>::max()) + "], got " + Describe(node));
+      value = int(real);
     } else {
       Fail(key, "must be an integer, got " + Describe(node));
     }

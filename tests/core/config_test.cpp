@@ -230,6 +230,18 @@ TEST(SystemConfig, WrongTypeNamesTheKey) {
     EXPECT_TRUE(Contains(msg, path)) << msg;
     EXPECT_TRUE(Contains(msg, c.key)) << msg;
   }
+  // Whole reals beyond int's range (the fuzzer's `Camera.RGB: 11e308` reached an
+  // undefined inf-to-int conversion; input in tests/core/fuzz_regressions/).
+  for (const char* line : {"Camera.width: 11e308", "Camera.width: -1e10", "Camera.width: 3e9"}) {
+    WriteText(path, ReplaceLine(kMinimalCamera, "Camera.width", line));
+    const std::string msg = ConfigErrorOf([&] { SystemConfig::Load(path); });
+    EXPECT_TRUE(Contains(msg, path)) << msg;
+    EXPECT_TRUE(Contains(msg, "Camera.width")) << msg;
+    EXPECT_TRUE(Contains(msg, "must be an integer in")) << line << ": " << msg;
+  }
+  const std::string regression = test::SourceDir() + "/tests/core/fuzz_regressions/real_inf_as_int.yaml";
+  const std::string msg_inf = ConfigErrorOf([&] { SystemConfig::Load(regression); });
+  EXPECT_TRUE(Contains(msg_inf, regression)) << msg_inf;
   // A number where a string is expected.
   WriteText(path, std::string(kMinimalCamera) + "Objects.mode: 3\n");
   std::string msg = ConfigErrorOf([&] { SystemConfig::Load(path); });
