@@ -17,6 +17,21 @@ option(VOOM_BUILD_TESTS "Build the gtest suite" ON)
 option(VOOM_FUZZ "Build the libFuzzer targets (clang++)" OFF)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+# Sanitizer build of voom's own code (the libraries it links are not instrumented):
+# -DVOOM_SANITIZE=address,undefined (ASan+UBSan, what .ci/run builds) or =thread (TSan,
+# bench/tsan.sh). UBSan reports are fatal (-fno-sanitize-recover). Use with
+# -DCMAKE_BUILD_TYPE=RelWithDebInfo for line numbers in the reports.
+set(VOOM_SANITIZE "" CACHE STRING "Sanitizers for voom's code, e.g. address,undefined or thread")
+if(VOOM_SANITIZE)
+  set(_voom_san_flags -fsanitize=${VOOM_SANITIZE} -fno-omit-frame-pointer)
+  if(VOOM_SANITIZE MATCHES "undefined")
+    list(APPEND _voom_san_flags -fno-sanitize-recover=undefined)
+  endif()
+  add_compile_options(${_voom_san_flags})
+  add_link_options(-fsanitize=${VOOM_SANITIZE})
+  message(STATUS "voom: sanitizers ${VOOM_SANITIZE}")
+endif()
 if(VOOM_NATIVE)
   add_compile_options(-march=native)
 endif()
