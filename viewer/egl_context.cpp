@@ -9,7 +9,20 @@
 #include <cstring>
 #include <map>
 #include <mutex>
+#include <string>
 #include <vector>
+
+#if defined(__SANITIZE_ADDRESS__)
+#define VOOM_PIN_DRI_DRIVERS 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define VOOM_PIN_DRI_DRIVERS 1
+#endif
+#endif
+#ifdef VOOM_PIN_DRI_DRIVERS
+#include <dlfcn.h>
+#include <link.h>
+#endif
 
 namespace voom::viewer {
 
@@ -77,10 +90,33 @@ bool AcquireDisplay(EGLDisplay display, std::string& why) {
       DisplayRefs().erase(display);
       return false;
     }
+    PinDriDrivers();
   }
   ++refs;
   return true;
 }
+
+#ifdef VOOM_PIN_DRI_DRIVERS
+// ASan builds only. Mesa's DRI driver (swrast_dri.so / kms_swrast_dri.so, llvmpipe here) is
+// dlopen'ed by eglInitialize and dlclose'd by eglTerminate, leaving 2 x 56 bytes it
+// calloc'ed behind; once it is unmapped LeakSanitizer reports them at exit with frames in
+// "<unknown module>" (or a module later mapped at that address), which no suppression can
+// name. Keeping the driver mapped until exit (RTLD_NODELETE) lets the report name the
+// driver, and .ci/lsan.supp suppresses exactly that library's allocations.
+void PinDriDrivers() {
+  dl_iterate_phdr(
+      [](dl_phdr_info* info, size_t, void*) {
+        const std::string name = info->dlpi_name != nullptr ? info->dlpi_name : "";
+        const std::string suffix = "_dri.so";
+        if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0)
+          dlopen(name.c_str(), RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+        return 0;
+      },
+      nullptr);
+}
+#else
+void PinDriDrivers() {}
+#endif
 
 void ReleaseDisplay(EGLDisplay display) {
   std::lock_guard<std::mutex> lock(DisplayMutex());

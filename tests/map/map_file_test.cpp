@@ -17,6 +17,7 @@
 #include <limits>
 #include <random>
 #include <sstream>
+#include <new>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -32,13 +33,21 @@ std::atomic<bool> g_tracking{false};
 int64_t g_live = 0, g_peak = 0;
 }  // namespace
 
-void* operator new(size_t n) {
+// Every scalar form of new and delete is replaced, the nothrow ones included: a form left
+// out would come from the runtime (under ASan its own allocator) and be freed here with
+// std::free — ASan reported exactly that (alloc-dealloc-mismatch) for std::stable_sort's
+// temporary buffer, which libstdc++ takes with the nothrow new and returns with delete.
+void* operator new(size_t n, const std::nothrow_t&) noexcept {
   void* p = std::malloc(n == 0 ? 1 : n);
-  if (p == nullptr) throw std::bad_alloc();
-  if (g_tracking) {
+  if (p != nullptr && g_tracking) {
     g_live += int64_t(malloc_usable_size(p));
     g_peak = std::max(g_peak, g_live);
   }
+  return p;
+}
+void* operator new(size_t n) {
+  void* p = operator new(n, std::nothrow);
+  if (p == nullptr) throw std::bad_alloc();
   return p;
 }
 void operator delete(void* p) noexcept {
@@ -46,6 +55,7 @@ void operator delete(void* p) noexcept {
   std::free(p);
 }
 void operator delete(void* p, size_t) noexcept { operator delete(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { operator delete(p); }
 
 namespace voom {
 namespace {
@@ -656,7 +666,10 @@ TEST(CraftedMapCounts, FiftyMillionKeyframesIsRefusedAtOnce) {
   }
   rusage children{};
   getrusage(RUSAGE_CHILDREN, &children);
-  EXPECT_LT(children.ru_maxrss, 200 * 1024) << "peak RSS of a child in KB";
+  // Under ASan a child's RSS includes its shadow memory and the freed-memory quarantine
+  // (216 MB measured): the bound is 3x there, still far below the 11 GB of the report.
+  const long max_rss_kb = (test::kAddressSanitizer ? 3 : 1) * 200 * 1024;
+  EXPECT_LT(children.ru_maxrss, max_rss_kb) << "peak RSS of a child in KB";
   EXPECT_FALSE(fs::exists(dir + "/snap.png"));
 }
 

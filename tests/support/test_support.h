@@ -31,6 +31,20 @@ CommandResult RunVoom(const std::string& args);
 // The timing tests always print their figures.
 bool TimingAssertsEnabled();
 
+// True in a -DVOOM_SANITIZE=address build (the test and the `voom` it runs are built alike):
+// memory bounds on a child process allow for ASan's shadow memory and quarantine there.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAddressSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kAddressSanitizer = true;
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+
 }  // namespace voom::test
 
 // Skips the test with a clear message when the shared real data is not present.
