@@ -75,27 +75,6 @@ std::map<EGLDisplay, int>& DisplayRefs() {
   return refs;
 }
 
-// Initialises `display` (counted); returns false with `why` set on failure.
-bool AcquireDisplay(EGLDisplay display, std::string& why) {
-  if (display == EGL_NO_DISPLAY) {
-    why = "no display (" + EglErrorName(eglGetError()) + ")";
-    return false;
-  }
-  std::lock_guard<std::mutex> lock(DisplayMutex());
-  int& refs = DisplayRefs()[display];
-  if (refs == 0) {
-    EGLint major = 0, minor = 0;
-    if (eglInitialize(display, &major, &minor) != EGL_TRUE) {
-      why = "eglInitialize failed (" + EglErrorName(eglGetError()) + ")";
-      DisplayRefs().erase(display);
-      return false;
-    }
-    PinDriDrivers();
-  }
-  ++refs;
-  return true;
-}
-
 #ifdef VOOM_PIN_DRI_DRIVERS
 // ASan builds only. Mesa's DRI driver (swrast_dri.so / kms_swrast_dri.so, llvmpipe here) is
 // dlopen'ed by eglInitialize and dlclose'd by eglTerminate, leaving 2 x 56 bytes it
@@ -117,6 +96,28 @@ void PinDriDrivers() {
 #else
 void PinDriDrivers() {}
 #endif
+
+// Initialises `display` (counted); returns false with `why` set on failure.
+bool AcquireDisplay(EGLDisplay display, std::string& why) {
+  if (display == EGL_NO_DISPLAY) {
+    why = "no display (" + EglErrorName(eglGetError()) + ")";
+    return false;
+  }
+  std::lock_guard<std::mutex> lock(DisplayMutex());
+  int& refs = DisplayRefs()[display];
+  if (refs == 0) {
+    EGLint major = 0, minor = 0;
+    if (eglInitialize(display, &major, &minor) != EGL_TRUE) {
+      why = "eglInitialize failed (" + EglErrorName(eglGetError()) + ")";
+      DisplayRefs().erase(display);
+      return false;
+    }
+    PinDriDrivers();
+  }
+  ++refs;
+  return true;
+}
+
 
 void ReleaseDisplay(EGLDisplay display) {
   std::lock_guard<std::mutex> lock(DisplayMutex());
