@@ -76,12 +76,12 @@ std::map<EGLDisplay, int>& DisplayRefs() {
 }
 
 #ifdef VOOM_PIN_DRI_DRIVERS
-// ASan builds only. Mesa's DRI driver (swrast_dri.so / kms_swrast_dri.so, llvmpipe here) is
-// dlopen'ed by eglInitialize and dlclose'd by eglTerminate, leaving 2 x 56 bytes it
-// calloc'ed behind; once it is unmapped LeakSanitizer reports them at exit with frames in
-// "<unknown module>" (or a module later mapped at that address), which no suppression can
-// name. Keeping the driver mapped until exit (RTLD_NODELETE) lets the report name the
-// driver, and .ci/lsan.supp suppresses exactly that library's allocations.
+// ASan builds only. Mesa's DRI driver (kms_swrast_dri.so for llvmpipe) is dlopen'ed by
+// eglInitialize and dlclose'd by eglTerminate, leaving 2 x 56 bytes it calloc'ed behind;
+// once it is unmapped LeakSanitizer reports them at exit with frames in "<unknown module>"
+// (or a module later reported at that address), which no suppression can name. Keeping the
+// driver mapped until exit (RTLD_NODELETE) keeps them reachable from its data: no report.
+// See .ci/lsan.supp.
 void PinDriDrivers() {
   dl_iterate_phdr(
       [](dl_phdr_info* info, size_t, void*) {
