@@ -3,6 +3,9 @@
 # Idempotent and quiet: packages already present are skipped by apt.
 set -euo pipefail
 
+# The sanitizer runtimes of .ci/run's ASan+UBSan build and bench/tsan.sh (libasan8,
+# libubsan1, liblsan0, libtsan2) come with build-essential's g++-12 (hard dependencies
+# of libgcc-12-dev); no extra package is needed for them.
 PACKAGES=(
   build-essential cmake pkg-config git ca-certificates
   libeigen3-dev libopencv-dev libceres-dev
