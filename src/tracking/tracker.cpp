@@ -196,7 +196,13 @@ void Tracker::RefineRollingShutter(Frame& frame) {
   const double edge_shift_px = 0.5 * readout * (omega - frame.shutter_omega).norm() * std::max(pinhole_.fx, pinhole_.fy);
   if (edge_shift_px < 0.5) return;
   MoveToMiddleRow(frame, omega);
-  OptimizeFramePose(frame);
+  // The pose is already close and its outliers are gone: one robust round and one plain
+  // round, each warm-started, instead of ORB-SLAM2's four restarts.
+  PoseOptimizerOptions refine = pose_options_;
+  refine.num_rounds = 2;
+  refine.robust_rounds = 1;
+  refine.restart_each_round = false;
+  OptimizeFramePose(frame, refine);
   DiscardOutliers(frame);
 }
 
@@ -273,7 +279,9 @@ void Tracker::CreatePointsFromDepth(KeyFrame* keyframe, Frame& frame, bool initi
   }
 }
 
-int Tracker::OptimizeFramePose(Frame& frame) {
+int Tracker::OptimizeFramePose(Frame& frame) { return OptimizeFramePose(frame, pose_options_); }
+
+int Tracker::OptimizeFramePose(Frame& frame, const PoseOptimizerOptions& options) {
   std::vector<PoseObservation> observations;
   std::vector<size_t> index;
   const FrameFeatures& f = frame.features;
@@ -289,7 +297,7 @@ int Tracker::OptimizeFramePose(Frame& frame) {
     observations.push_back(o);
     index.push_back(i);
   }
-  const auto result = OptimizePose(frame.cam_from_world, intrinsics_, observations, pose_options_);
+  const auto result = OptimizePose(frame.cam_from_world, intrinsics_, observations, options);
   if (result.optimized) frame.cam_from_world = result.cam_from_world;
   frame.has_pose = true;
   for (size_t k = 0; k < index.size(); ++k) frame.outliers[index[k]] = observations[k].outlier;

@@ -151,12 +151,13 @@ double RealRunAte(const std::string& seq, size_t frames, const std::string& args
 
 // The point core under small perturbations: the camera file's feature count moved by 10%
 // either way must not multiply the error (before the depth-edge rule, 1100 features gave
-// 0.093 m on tum_fr1_rpy_0_150 against 0.025 m at 1000). Bounds: the measured worst case
-// (bench/real_table.sh, README) with a margin; ORB-SLAM2 gets 0.024-0.035 m on the first chunk
-// and 0.021-0.022 m on the second. Without the rolling-shutter correction these runs gave
-// 0.049 / 0.031 / 0.023 m and 0.0226 / 0.0229 / 0.0214 m: the bounds fail then. The margins
-// (the worst run of the whole perturbation set, 0.0263 / 0.0124 m, plus ~15-30%) leave room
-// for another CPU's floating-point paths (OpenCV dispatches SIMD kernels at run time).
+// 0.093 m on tum_fr1_rpy_0_150 against 0.025 m at 1000). Bounds: the measured worst case of the
+// whole perturbation set (bench/real_table.sh, README: 0.0166 / 0.0094 m) plus ~25%, room for
+// another CPU's floating-point paths (OpenCV dispatches SIMD kernels at run time); ORB-SLAM2
+// gets 0.024-0.035 m on the first chunk and 0.021-0.022 m on the second. Without the
+// rolling-shutter model these runs gave 0.049 / 0.031 / 0.023 m and 0.0226 / 0.0229 / 0.0214 m;
+// with it but before ORB-SLAM2's keyframe rule and the per-frame rate, 0.0186 / 0.0147 /
+// 0.0180 m and 0.0096 / 0.0092 / 0.0103 m.
 void CheckFeatureCountPerturbation(const std::string& name, size_t frames, double max_ate, double max_spread) {
   const std::string seq = test::DataPath(name);
   std::vector<double> ates;
@@ -173,14 +174,14 @@ void CheckFeatureCountPerturbation(const std::string& name, size_t frames, doubl
 
 TEST(RunEndToEnd, RealChunkIsRobustToFeatureCount) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_0_150");
-  // Measured 0.0186 / 0.0147 / 0.0180 m.
-  CheckFeatureCountPerturbation("tum_fr1_rpy_0_150", 150, 0.030, 1.6);
+  // Measured 0.0166 / 0.0140 / 0.0137 m.
+  CheckFeatureCountPerturbation("tum_fr1_rpy_0_150", 150, 0.021, 1.4);
 }
 
 TEST(RunEndToEnd, SecondRealChunkIsRobustToFeatureCount) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_150_400");
-  // Measured 0.0096 / 0.0092 / 0.0103 m; ORB-SLAM2 0.0206-0.0216 m.
-  CheckFeatureCountPerturbation("tum_fr1_rpy_150_400", 250, 0.016, 1.4);
+  // Measured 0.0081 / 0.0077 / 0.0083 m; ORB-SLAM2 0.0206-0.0216 m.
+  CheckFeatureCountPerturbation("tum_fr1_rpy_150_400", 250, 0.0115, 1.35);
 }
 
 // The map's two views of the point observations agree: every keypoint -> point link of a
@@ -253,15 +254,15 @@ TEST(RunEndToEnd, CulledKeyframesLeaveTheObjectMap) {
 
 TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_0_400");
-  // Objects full (the default) with the shipped detections. Measured 0.0140 m on the first
-  // chunk and 0.0135 m over all 400 frames; ORB-SLAM2 0.029 m and 0.023-0.026 m.
+  // Objects full (the default) with the shipped detections. Measured 0.0143 m on the first
+  // chunk and 0.0117 m over all 400 frames; ORB-SLAM2 0.029 m and 0.023-0.026 m.
   const std::string first = test::DataPath("tum_fr1_rpy_0_150");
   const std::string first_out = TempDir("full_0_150");
   const auto first_run = RunVoom("run --sequence " + first + " --out " + first_out + " --objects full");
   ASSERT_EQ(first_run.exit_code, 0) << first_run.output;
   const auto first_ate =
       Eval("--groundtruth " + first + "/groundtruth.txt --estimate " + first_out + "/trajectory.txt --no-rpe");
-  EXPECT_LT(first_ate["ate"]["rmse"].get<double>(), 0.025);
+  EXPECT_LT(first_ate["ate"]["rmse"].get<double>(), 0.019);
   // Guided matches are made, most survive the first pose optimisation, and the map holds
   // each point at most once per keyframe.
   const auto guided = ReadJson(first_out + "/stats.json")["guided"];
@@ -277,7 +278,7 @@ TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {
   EXPECT_EQ(stats["lost_frames"], 0);
   EXPECT_GT(stats["objects"].get<int>(), 0);
   const auto ate = Eval("--groundtruth " + whole + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
-  EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.021);
+  EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.0155);
   const MapData map = LoadMapFile(out + "/map.voom");
   CheckObservationsAreConsistent(map);
   CheckObjectObservationsReferLiveKeyframes(map);

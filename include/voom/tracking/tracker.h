@@ -103,6 +103,7 @@ class Tracker {
   int SearchLocalPoints(Frame& frame);
   // Optimises the frame pose from its matches, flags outliers. Returns inliers.
   int OptimizeFramePose(Frame& frame);
+  int OptimizeFramePose(Frame& frame, const PoseOptimizerOptions& options);
   // Drops outlier matches. Returns the number of remaining matches to points seen by keyframes.
   int DiscardOutliers(Frame& frame);
   int SearchLastFrameByProjection(Frame& frame, float radius);
