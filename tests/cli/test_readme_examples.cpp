@@ -290,8 +290,8 @@ nlohmann::json EvalJson(const Workspace& ws, const std::string& args) {
 // The synthetic examples (README: "Synthetic easy preset" and the voom compare table)
 
 // The figures of the README's "Synthetic easy preset" paragraph, with their tolerance.
-constexpr double kEasyAteRmse = 0.0012, kEasyAteTolerance = 0.0004;  // 1.2 mm
-constexpr int kEasyKeyframes = 10, kEasyObjects = 11, kEasyGtObjects = 12;
+constexpr double kEasyAteRmse = 0.0009, kEasyAteTolerance = 0.0003;  // 0.9 mm
+constexpr int kEasyKeyframes = 16, kEasyObjects = 11, kEasyGtObjects = 12;
 constexpr double kEasyCentreError = 0.005, kEasyCentreTolerance = 0.002;  // 0.5 cm
 constexpr double kEasyIou = 0.63, kEasyIouTolerance = 0.03;
 
@@ -466,14 +466,14 @@ std::vector<Example> SyntheticExamples() {
       {"voom compare /tmp/synth/scene_gt_seen.ply out/synth/export/tsdf_mesh.ply --transform gt_from_est.txt", "",
        [](const Workspace&, const test::CommandResult& r) {
          // README's dense-map table, "easy, TSDF: voom's keyframes at voom's poses":
-         // accuracy median 0.73 mm, completeness median 1.2 mm, F 0.843 / 0.864 / 0.903.
-         EXPECT_NEAR(Figure(r.output, R"(accuracy \(TEST -> REF\)\s+mean [0-9.]+\s+median ([0-9.]+))"), 0.00073,
+         // accuracy median 0.45 mm, completeness median 0.7 mm, F 0.876 / 0.896 / 0.930.
+         EXPECT_NEAR(Figure(r.output, R"(accuracy \(TEST -> REF\)\s+mean [0-9.]+\s+median ([0-9.]+))"), 0.00045,
+                     0.0002);
+         EXPECT_NEAR(Figure(r.output, R"(completeness \(REF -> TEST\)\s+mean [0-9.]+\s+median ([0-9.]+))"), 0.0007,
                      0.0003);
-         EXPECT_NEAR(Figure(r.output, R"(completeness \(REF -> TEST\)\s+mean [0-9.]+\s+median ([0-9.]+))"), 0.0012,
-                     0.0005);
-         EXPECT_NEAR(Figure(r.output, R"(tau 0.0100 m:.*F-score ([0-9.]+))"), 0.843, 0.02);
-         EXPECT_NEAR(Figure(r.output, R"(tau 0.0200 m:.*F-score ([0-9.]+))"), 0.864, 0.02);
-         EXPECT_NEAR(Figure(r.output, R"(tau 0.0500 m:.*F-score ([0-9.]+))"), 0.903, 0.02);
+         EXPECT_NEAR(Figure(r.output, R"(tau 0.0100 m:.*F-score ([0-9.]+))"), 0.876, 0.02);
+         EXPECT_NEAR(Figure(r.output, R"(tau 0.0200 m:.*F-score ([0-9.]+))"), 0.896, 0.02);
+         EXPECT_NEAR(Figure(r.output, R"(tau 0.0500 m:.*F-score ([0-9.]+))"), 0.930, 0.02);
        }},
       {"voom compare REF.ply TEST.pcd --tau 0.01,0.02,0.05 --json", "",
        [](const Workspace&, const test::CommandResult& r) {
@@ -490,10 +490,12 @@ std::vector<Example> SyntheticExamples() {
        "",
        [](const Workspace& ws, const test::CommandResult& r) {
          // voom's keyframes against the true poses' cloud of every 30th frame, ATE alignment then ICP.
+         // The reference's 10 frames do not cover all that voom's 16 keyframes see, so the accuracy
+         // median (3.9 mm) holds some coverage gap; the bound is the dense-map target (5 mm).
          EXPECT_NE(r.output.find("ICP (point-to-plane"), std::string::npos);
          EXPECT_NE(r.output.find("converged"), std::string::npos);
          EXPECT_EQ(r.output.find("NOT converged"), std::string::npos);
-         EXPECT_LT(Figure(r.output, R"(accuracy \(TEST -> REF\)\s+mean [0-9.]+\s+median ([0-9.]+))"), 0.003);
+         EXPECT_LT(Figure(r.output, R"(accuracy \(TEST -> REF\)\s+mean [0-9.]+\s+median ([0-9.]+))"), 0.005);
          const PlyHeader colored = ReadPlyHeader(ws.Path("where_wrong.ply"));
          EXPECT_EQ(colored.vertices, ReadPlyHeader(ws.Path("out/synth/export/dense.ply")).vertices);
          EXPECT_EQ(colored.format, "binary_little_endian");
