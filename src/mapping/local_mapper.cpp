@@ -15,8 +15,6 @@
 namespace voom {
 
 namespace {
-constexpr size_t kTriangulationNeighbours = 10;  // ORB-SLAM2 uses 10 for stereo / RGB-D
-constexpr size_t kFusionNeighbours = 10;
 constexpr size_t kFusionSecondNeighbours = 5;
 constexpr float kFuseRadius = 3.0f;
 }  // namespace
@@ -195,7 +193,7 @@ void LocalMapper::CreateNewPoints(KeyFrame* keyframe) {
   TriangulationSearchOptions search;
   search.max_distance = config_.tracking.match_threshold_low;
 
-  for (KeyFrame* other : keyframe->BestCovisibles(kTriangulationNeighbours)) {
+  for (KeyFrame* other : keyframe->BestCovisibles(size_t(config_.mapping.covisible_keyframes))) {
     if (HasQueued()) return;
     const Rigid3 cam2_from_world = other->cam_from_world;
     const Eigen::Vector3d center2 = other->CameraCenter();
@@ -342,7 +340,7 @@ int LocalMapper::Fuse(KeyFrame* keyframe, const std::vector<MapPoint*>& points, 
 
 void LocalMapper::FuseWithNeighbours(KeyFrame* keyframe) {
   std::vector<KeyFrame*> targets;
-  for (KeyFrame* n : keyframe->BestCovisibles(kFusionNeighbours)) {
+  for (KeyFrame* n : keyframe->BestCovisibles(size_t(config_.mapping.covisible_keyframes))) {
     if (n->bad || n->fuse_target_for_keyframe == keyframe->id) continue;
     targets.push_back(n);
     n->fuse_target_for_keyframe = keyframe->id;

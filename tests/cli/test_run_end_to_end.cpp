@@ -135,6 +135,21 @@ TEST(RunEndToEnd, FreeMappingRunTracksEveryFrame) {
   EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.005);
 }
 
+// Mapping.covisibleKeyframes is the number of neighbours local mapping triangulates and fuses
+// with: one neighbour must create fewer points than the default ten (measured 1467 against 1536).
+TEST(RunEndToEnd, CovisibleKeyframesKeySetsTheMappingNeighbourhood) {
+  const std::string seq = SyntheticSequence();
+  int64_t points[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    const std::string out = TempDir(k == 0 ? "covisible_10" : "covisible_1");
+    const auto r = RunVoom("run --sequence " + seq + " --out " + out + " --objects off --sequential" +
+                           (k == 0 ? "" : " --set Mapping.covisibleKeyframes=1"));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    points[k] = ReadJson(out + "/stats.json")["map_points"].get<int64_t>();
+  }
+  EXPECT_LT(points[1], points[0]);
+}
+
 // ATE RMSE (m) of one default (threaded, lockstep) run of a real sequence; checks that every
 // frame was tracked.
 double RealRunAte(const std::string& seq, size_t frames, const std::string& args, const std::string& label) {

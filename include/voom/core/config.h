@@ -88,7 +88,7 @@ struct TrackingOptions {
 struct MappingOptions {
   int ba_iterations_first = 5;    // Mapping.baIterationsFirst: before dropping outliers
   int ba_iterations_second = 10;  // Mapping.baIterationsSecond: after dropping outliers
-  int covisible_keyframes = 10;   // Mapping.covisibleKeyframes: neighbours for triangulation/fusion
+  int covisible_keyframes = 10;   // Mapping.covisibleKeyframes: neighbours for triangulation/fusion (ORB-SLAM2 RGB-D: 10)
   double keyframe_redundancy = 0.9;  // Mapping.keyframeRedundancy: cull above this fraction
 
   template <class V> void Visit(V&& v) {
