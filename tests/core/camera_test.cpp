@@ -10,27 +10,12 @@
 #include <opencv2/core.hpp>
 
 #include "voom/core/camera.h"
+#include "support/test_support.h"
 #include "voom/core/error.h"
 
 namespace voom {
 namespace {
 
-// TUM RGB-D freiburg1 (as in the shared camera.yaml and config/tum1.yaml).
-PinholeCamera Fr1() {
-  PinholeCamera c;
-  c.fx = 517.306408;
-  c.fy = 516.469215;
-  c.cx = 318.643040;
-  c.cy = 255.313989;
-  c.k1 = 0.262383;
-  c.k2 = -0.953104;
-  c.p1 = -0.005358;
-  c.p2 = 0.002628;
-  c.k3 = 1.163314;
-  c.width = 640;
-  c.height = 480;
-  return c;
-}
 
 // Stated tolerances.
 constexpr double kProjectTolPx = 1e-6;     // vs cv::projectPoints
@@ -72,7 +57,7 @@ std::vector<cv::Point2d> CvUndistort(const PinholeCamera& c, const std::vector<E
 }
 
 TEST(PinholeCamera, IntrinsicMatrix) {
-  const PinholeCamera c = Fr1();
+  const PinholeCamera c = test::Fr1Camera();
   const Eigen::Matrix3d K = c.K();
   EXPECT_EQ(K(0, 0), c.fx);
   EXPECT_EQ(K(1, 1), c.fy);
@@ -88,7 +73,7 @@ TEST(PinholeCamera, IntrinsicMatrix) {
 }
 
 TEST(PinholeCamera, ProjectAgreesWithOpenCvOverTheWholeImage) {
-  const PinholeCamera c = Fr1();
+  const PinholeCamera c = test::Fr1Camera();
   const auto samples = ImageSamples(c);
   // Back-project every distorted sample to a 3D point at a random depth, then project
   // it with both implementations.
@@ -116,7 +101,7 @@ TEST(PinholeCamera, ProjectAgreesWithOpenCvOverTheWholeImage) {
 }
 
 TEST(PinholeCamera, ProjectAgreesWithOpenCvOnRandomPoints) {
-  const PinholeCamera c = Fr1();
+  const PinholeCamera c = test::Fr1Camera();
   std::mt19937 rng(2);
   // Normalised coordinates out to the image corners (|x| ~ 0.62, |y| ~ 0.5).
   std::uniform_real_distribution<double> xn(-0.65, 0.65), yn(-0.55, 0.55), z(0.1, 20.0);
@@ -136,7 +121,7 @@ TEST(PinholeCamera, ProjectAgreesWithOpenCvOnRandomPoints) {
 }
 
 TEST(PinholeCamera, UndistortAgreesWithOpenCvOverTheWholeImage) {
-  const PinholeCamera c = Fr1();
+  const PinholeCamera c = test::Fr1Camera();
   const auto samples = ImageSamples(c);
   const auto cv_points = CvUndistort(c, samples);
   double worst = 0;
@@ -154,7 +139,7 @@ TEST(PinholeCamera, UndistortAgreesWithOpenCvOverTheWholeImage) {
 }
 
 TEST(PinholeCamera, DistortUndistortRoundTrip) {
-  const PinholeCamera c = Fr1();
+  const PinholeCamera c = test::Fr1Camera();
   for (const auto& px : ImageSamples(c)) {
     const Eigen::Vector2d ideal = c.Undistort(px);
     ASSERT_LT((c.Distort(ideal) - px).norm(), kRoundTripTolPx) << "pixel " << px.transpose();
@@ -173,7 +158,7 @@ TEST(PinholeCamera, DistortUndistortRoundTrip) {
 }
 
 TEST(PinholeCamera, Fr2DistortionAlsoAgreesWithOpenCv) {
-  PinholeCamera c = Fr1();
+  PinholeCamera c = test::Fr1Camera();
   c.fx = 520.908620;
   c.fy = 521.007327;
   c.cx = 325.141442;
@@ -192,7 +177,7 @@ TEST(PinholeCamera, Fr2DistortionAlsoAgreesWithOpenCv) {
 }
 
 TEST(PinholeCamera, ProjectUnprojectRoundTrips) {
-  const PinholeCamera c = Fr1();
+  const PinholeCamera c = test::Fr1Camera();
   std::mt19937 rng(4);
   std::uniform_real_distribution<double> xn(-0.6, 0.6), yn(-0.5, 0.5), z(0.2, 10.0);
   for (int i = 0; i < 1000; ++i) {
@@ -211,7 +196,7 @@ TEST(PinholeCamera, ProjectUnprojectRoundTrips) {
 }
 
 TEST(PinholeCamera, NoDistortionIsTheIdentity) {
-  const PinholeCamera c = Fr1().Undistorted();
+  const PinholeCamera c = test::Fr1Camera().Undistorted();
   for (const auto& px : ImageSamples(c)) {
     EXPECT_EQ((c.Undistort(px) - px).norm(), 0.0);
     EXPECT_LT((c.Distort(px) - px).norm(), 1e-12);
@@ -226,7 +211,7 @@ TEST(PinholeCamera, NoDistortionIsTheIdentity) {
 }
 
 TEST(PinholeCamera, UndistortedBoundsEncloseTheUndistortedBorder) {
-  const PinholeCamera c = Fr1();
+  const PinholeCamera c = test::Fr1Camera();
   const Eigen::Vector4d b = c.UndistortedBounds();
   ASSERT_LT(b[0], b[1]);
   ASSERT_LT(b[2], b[3]);
@@ -260,7 +245,7 @@ TEST(PinholeCamera, UndistortedBoundsEncloseTheUndistortedBorder) {
 }
 
 TEST(PinholeCamera, InImage) {
-  const PinholeCamera c = Fr1();
+  const PinholeCamera c = test::Fr1Camera();
   EXPECT_TRUE(c.InImage({0, 0}));
   EXPECT_TRUE(c.InImage({639, 479}));
   EXPECT_FALSE(c.InImage({639.01, 100}));
@@ -280,23 +265,23 @@ TEST(PinholeCamera, CheckNamesTheBadParameter) {
       EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
     }
   };
-  EXPECT_NO_THROW(Fr1().Check());
-  PinholeCamera c = Fr1();
+  EXPECT_NO_THROW(test::Fr1Camera().Check());
+  PinholeCamera c = test::Fr1Camera();
   c.fx = 0;
   expect_bad(c, "Camera.fx");
-  c = Fr1();
+  c = test::Fr1Camera();
   c.fy = -1;
   expect_bad(c, "Camera.fy");
-  c = Fr1();
+  c = test::Fr1Camera();
   c.cx = NAN;
   expect_bad(c, "Camera.cx");
-  c = Fr1();
+  c = test::Fr1Camera();
   c.k2 = INFINITY;
   expect_bad(c, "k2");
-  c = Fr1();
+  c = test::Fr1Camera();
   c.width = 0;
   expect_bad(c, "Camera.width");
-  c = Fr1();
+  c = test::Fr1Camera();
   c.height = -480;
   expect_bad(c, "Camera.height");
 }

@@ -87,22 +87,6 @@ Descriptor RandomDescriptor(std::mt19937& rng) {
   return d;
 }
 
-PinholeCamera Fr1Camera() {
-  PinholeCamera c;
-  c.fx = 517.306408;
-  c.fy = 516.469215;
-  c.cx = 318.643040;
-  c.cy = 255.313989;
-  c.k1 = 0.262383;
-  c.k2 = -0.953104;
-  c.p1 = -0.005358;
-  c.p2 = 0.002628;
-  c.k3 = 1.163314;
-  c.width = 640;
-  c.height = 480;
-  return c;
-}
-
 Eigen::Quaterniond RandomQuaternion(std::mt19937& rng) {
   std::normal_distribution<double> n(0, 1);
   return Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized();
@@ -115,7 +99,7 @@ MapData MakeMap(uint32_t seed) {
   std::uniform_real_distribution<double> u(-5, 5);
   std::uniform_real_distribution<float> uf(0, 640);
   MapData map;
-  map.camera = Fr1Camera();
+  map.camera = test::Fr1Camera();
   map.depth_map_factor = 5208;
   map.bf = 40.123;
   map.sequence_dir = "/data/tum/rgbd_dataset_freiburg1_rpy dir with spaces/ü";
@@ -294,7 +278,7 @@ TEST(MapFile, ManyPosesRoundTripBitExactly) {
   std::mt19937 rng(77);
   std::normal_distribution<double> n(0, 1);
   MapData map;
-  map.camera = Fr1Camera();
+  map.camera = test::Fr1Camera();
   for (int k = 0; k < 2000; ++k) {
     KeyframeData kf;
     kf.id = k;
@@ -317,7 +301,7 @@ TEST(MapFile, ManyPosesRoundTripBitExactly) {
 TEST(MapFile, EmptyMapRoundTrips) {
   const std::string path = test::TempDir("map") + "/empty.voom";
   MapData empty;
-  empty.camera = Fr1Camera();
+  empty.camera = test::Fr1Camera();
   SaveMapFile(path, empty);
   const MapData back = LoadMapFile(path);
   EXPECT_TRUE(back.keyframes.empty());

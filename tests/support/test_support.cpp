@@ -65,4 +65,20 @@ bool TimingAssertsEnabled() {
   return v != nullptr && std::string(v) == "1";
 }
 
+PinholeCamera Fr1Camera() {
+  PinholeCamera c;
+  c.fx = 517.306408;
+  c.fy = 516.469215;
+  c.cx = 318.643040;
+  c.cy = 255.313989;
+  c.k1 = 0.262383;
+  c.k2 = -0.953104;
+  c.p1 = -0.005358;
+  c.p2 = 0.002628;
+  c.k3 = 1.163314;
+  c.width = 640;
+  c.height = 480;
+  return c;
+}
+
 }  // namespace voom::test

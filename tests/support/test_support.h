@@ -5,7 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include "voom/core/camera.h"
+
 namespace voom::test {
+
+// TUM RGB-D freiburg1 (as in the shared camera.yaml and config/tum1.yaml).
+PinholeCamera Fr1Camera();
 
 // VOOM_DATA_DIR, else ../shared/data beside the repository; empty when absent.
 std::string DataDir();
