@@ -1,7 +1,5 @@
 // End-to-end tests of `voom run` through the binary: accuracy on synthetic and real
 // sequences, the output contract, determinism and bad input.
-#include <unistd.h>
-
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -42,17 +40,10 @@ std::string ReadFile(const std::string& path) {
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
-// One short synthetic sequence shared by the tests of this file.
+// One short synthetic sequence shared by the tests of this file (made once for all their
+// processes: under ASan its 90 frames took a minute of CPU in each).
 const std::string& SyntheticSequence() {
-  static const std::string dir = [] {
-    // Per process: ctest runs the tests of this file in parallel processes.
-    const std::string d = (fs::path(test::BinaryDir()) / "test_tmp" /
-                           ("run_e2e_synth_" + std::to_string(::getpid()))).string();
-    fs::remove_all(d);
-    const auto r = RunVoom("synth --out " + d + " --preset easy --frames 90 --seed 4");
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-    return d;
-  }();
+  static const std::string dir = test::SharedSynthSequence("--preset easy --frames 90 --seed 4");
   return dir;
 }
 

@@ -1,12 +1,16 @@
 #include "support/test_support.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <array>
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 
 namespace voom::test {
 
@@ -59,6 +63,38 @@ CommandResult RunCommand(const std::string& command) {
 }
 
 CommandResult RunVoom(const std::string& args) { return RunCommand("'" + VoomBinary() + "' " + args); }
+
+std::string SharedSynthSequence(const std::string& args) {
+  const std::string binary = VoomBinary();
+  std::error_code ec;
+  const auto size = fs::file_size(binary, ec);
+  const auto mtime = fs::last_write_time(binary, ec).time_since_epoch().count();
+  const std::string identity =
+      binary + "\n" + std::to_string(size) + "\n" + std::to_string(mtime) + "\n" + args;
+  char key[17];
+  std::snprintf(key, sizeof key, "%016zx", std::hash<std::string>{}(identity));
+  const fs::path root = fs::path(BinaryDir()) / "test_tmp" / "shared_synth";
+  fs::create_directories(root);
+  const fs::path dir = root / key;
+  const int lock = ::open((dir.string() + ".lock").c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  EXPECT_GE(lock, 0) << dir << ".lock";
+  if (lock < 0) return {};
+  while (::flock(lock, LOCK_EX) != 0 && errno == EINTR) {
+  }
+  bool ok = fs::is_directory(dir);  // only ever a complete sequence: renamed into place
+  if (!ok) {
+    const fs::path staging = root / (std::string(key) + ".staging." + std::to_string(::getpid()));
+    fs::remove_all(staging);
+    const auto r = RunVoom("synth --out '" + staging.string() + "' " + args);
+    EXPECT_EQ(r.exit_code, 0) << "voom synth " << args << ":\n" << r.output;
+    ok = r.exit_code == 0;
+    if (ok) fs::rename(staging, dir);
+    else fs::remove_all(staging);
+  }
+  ::flock(lock, LOCK_UN);
+  ::close(lock);
+  return ok ? dir.string() : std::string();
+}
 
 bool TimingAssertsEnabled() {
   const char* v = std::getenv("VOOM_TIMING_ASSERTS");

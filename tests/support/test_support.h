@@ -31,6 +31,13 @@ struct CommandResult {
 CommandResult RunCommand(const std::string& command);
 // Runs `voom <args>`.
 CommandResult RunVoom(const std::string& args);
+// The folder of `voom synth --out DIR <args>`, made once for all the test processes that ask
+// for the same arguments (ctest runs each test as its own process) and only read by them:
+// voom synth's output depends on its arguments alone (SynthCli.SameSeedSameBytesWhateverTheThreads).
+// Keyed by the arguments and the voom binary (path, size, modification time), so a rebuilt
+// binary makes its own; made by the first process under a lock file, written under a
+// temporary name and renamed. A failed synth is a test failure (with its output) and gives "".
+std::string SharedSynthSequence(const std::string& args);
 // Wall-clock and CPU-time bounds are checked only with VOOM_TIMING_ASSERTS=1 (a benchmark
 // run on a quiet machine): on a shared machine they fail for reasons that are not the code's.
 // The timing tests always print their figures.
