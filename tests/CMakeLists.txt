@@ -15,16 +15,30 @@ target_compile_definitions(voom_test_support PRIVATE
   VOOM_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
 # One test executable per module folder: tests/<module>/*.cpp -> test_<module>.
+# voom_test(module libs... [HEAVY Suite.Test...]): the HEAVY tests get the ctest label
+# `heavy_e2e` (see the cli tests below); every ctest run includes them unless told
+# `-LE heavy_e2e`.
 function(voom_test module)
+  cmake_parse_arguments(_vt "" "" "HEAVY" ${ARGN})
   file(GLOB _srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cpp)
   if(NOT _srcs)
     return()
   endif()
   add_executable(test_${module} ${_srcs})
-  target_link_libraries(test_${module} PRIVATE voom_test_support GTest::gtest_main ${ARGN})
+  target_link_libraries(test_${module} PRIVATE voom_test_support GTest::gtest_main ${_vt_UNPARSED_ARGUMENTS})
   add_dependencies(test_${module} voom)
-  gtest_discover_tests(test_${module} DISCOVERY_MODE PRE_TEST
-    PROPERTIES ENVIRONMENT "VOOM_BINARY=$<TARGET_FILE:voom>")
+  if(_vt_HEAVY)
+    # Discovered twice: the heavy tests with the label, all the others without it.
+    list(JOIN _vt_HEAVY ":" _heavy)
+    gtest_discover_tests(test_${module} DISCOVERY_MODE PRE_TEST TEST_FILTER "${_heavy}"
+      TEST_LIST test_${module}_HEAVY_TESTS
+      PROPERTIES ENVIRONMENT "VOOM_BINARY=$<TARGET_FILE:voom>" LABELS heavy_e2e)
+    gtest_discover_tests(test_${module} DISCOVERY_MODE PRE_TEST TEST_FILTER "-${_heavy}"
+      PROPERTIES ENVIRONMENT "VOOM_BINARY=$<TARGET_FILE:voom>")
+  else()
+    gtest_discover_tests(test_${module} DISCOVERY_MODE PRE_TEST
+      PROPERTIES ENVIRONMENT "VOOM_BINARY=$<TARGET_FILE:voom>")
+  endif()
 endfunction()
 
 voom_test(core voom_core opencv_calib3d)
@@ -38,4 +52,17 @@ voom_test(mapping voom_mapping)
 voom_test(synth voom_synth opencv_features2d)
 voom_test(export voom_export voom_synth)  # synth: ground-truth surfaces of the synthetic scene
 voom_test(viewer voom_viewer voom_eval)
-voom_test(cli voom_io voom_eval voom_map opencv_imgcodecs opencv_imgproc)
+# heavy_e2e: the README's synthetic examples (the full 300-frame `voom synth --preset easy`
+# and run, then eval / export / compare / render on them) and the accuracy runs of whole real
+# sequences (feature-count perturbations: six runs; the 150- and 400-frame runs with objects).
+# Only .ci/run's ASan+UBSan stage leaves them out (`ctest -LE heavy_e2e`), after the Release
+# run of scripts/test.sh has passed them: under ASan they were a third of that stage's CPU
+# time (README, "Sanitizers"). What they run stays under ASan there through the other tests:
+# the README's real-data examples (`voom run` with objects, export, render on the real chunk),
+# the synthetic end-to-end runs, and the synth, export, compare, eval and render CLI tests.
+# No unit, bad-input, map-integrity or fuzz-regression test is heavy.
+voom_test(cli voom_io voom_eval voom_map opencv_imgcodecs opencv_imgproc
+  HEAVY ReadmeExamples.SyntheticExamplesRunAsDocumented
+        RunEndToEnd.RealChunkIsRobustToFeatureCount
+        RunEndToEnd.SecondRealChunkIsRobustToFeatureCount
+        RunEndToEnd.RealSequencesWithObjectsTrackEveryFrame)
