@@ -21,7 +21,8 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 # Sanitizer build of voom's own code (the libraries it links are not instrumented):
 # -DVOOM_SANITIZE=address,undefined (ASan+UBSan, what .ci/run builds) or =thread (TSan,
 # bench/tsan.sh). UBSan reports are fatal (-fno-sanitize-recover). Use with
-# -DCMAKE_BUILD_TYPE=RelWithDebInfo for line numbers in the reports.
+# -DCMAKE_BUILD_TYPE=RelWithDebInfo for line numbers in the reports (.ci/run sets its flags
+# to -O1 -g1: half gcc's compile time of -O2 -g, line numbers kept).
 set(VOOM_SANITIZE "" CACHE STRING "Sanitizers for voom's code, e.g. address,undefined or thread")
 if(VOOM_SANITIZE)
   set(_voom_san_flags -fsanitize=${VOOM_SANITIZE} -fno-omit-frame-pointer)
