@@ -233,6 +233,8 @@ void SystemConfig::Check() const {
   if (mapping.ba_iterations_first < 0) bad("Mapping.baIterationsFirst", "must be >= 0");
   if (mapping.ba_iterations_second < 0) bad("Mapping.baIterationsSecond", "must be >= 0");
   if (mapping.covisible_keyframes < 1) bad("Mapping.covisibleKeyframes", "must be >= 1");
+  if (mapping.bundle_adjustment_lag < 1 || mapping.bundle_adjustment_lag > 30)
+    bad("Mapping.bundleAdjustmentLag", "must be a number of frames in [1, 30]");
   if (!(mapping.keyframe_redundancy > 0 && mapping.keyframe_redundancy <= 1)) bad("Mapping.keyframeRedundancy", "must be in (0, 1]");
   const std::vector<std::string> modes = {"off", "odometry", "mapping", "full"};
   if (std::find(modes.begin(), modes.end(), objects.mode) == modes.end())

@@ -247,18 +247,42 @@ LocalBaResult RunLocalBundleAdjustment(std::vector<BaKeyframe>& keyframes, std::
                      ? 1
                      : 0;
   }
+  // A point with a single observation in the problem adds no information about any pose: its
+  // three coordinates absorb the residual whatever the pose. Such points stay out of the solver
+  // (they were a quarter to a half of the residual blocks) and follow their keyframe rigidly
+  // afterwards, which keeps their residual as it was.
+  std::vector<int> included_count(points.size(), 0), sole_observation(points.size(), -1);
+  for (int i = 0; i < num_observations; ++i) {
+    if (include[i]) {
+      ++included_count[observations[i].point_index];
+      sole_observation[observations[i].point_index] = i;
+    }
+  }
+  for (int i = 0; i < num_observations; ++i) {
+    if (include[i] && included_count[observations[i].point_index] == 1) include[i] = 0;
+  }
+  std::vector<Rigid3> pose_before(keyframes.size());
+  for (int k = 0; k < num_keyframes; ++k) pose_before[k] = PoseFromBlock(pose_blocks[k].data());
+
   run_stage(include, true, options.iterations_first, 1);
   result.ran = true;
 
   // Stage 2: without the outliers of stage 1 and without the robust kernel.
   if (!result.stopped_early && !StopRequested(options) && options.iterations_second > 0) {
     for (int i = 0; i < num_observations; ++i) {
-      include[i] = is_outlier(observations[i]) ? 0 : 1;
+      include[i] = (included_count[observations[i].point_index] > 1 && !is_outlier(observations[i])) ? 1 : 0;
     }
     run_stage(include, false, options.iterations_second, 2);
     result.second_stage = true;
   } else if (!result.stopped_early && StopRequested(options)) {
     result.stopped_early = true;
+  }
+
+  for (int p = 0; p < num_points; ++p) {
+    if (included_count[p] != 1) continue;
+    const int k = observations[sole_observation[p]].keyframe_index;
+    point_blocks[p] = PoseFromBlock(pose_blocks[k].data()).Inverse() * (pose_before[k] * point_blocks[p]);
+    point_in_problem[p] = 1;
   }
 
   // Final classification over all observations; RMSE before / after over the same inlier set.

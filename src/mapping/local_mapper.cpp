@@ -19,10 +19,23 @@ constexpr size_t kFusionSecondNeighbours = 5;
 constexpr float kFuseRadius = 3.0f;
 }  // namespace
 
-LocalMapper::LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer, bool sequential)
+// A local BA problem copied from the map, and the map objects its entries stand for.
+struct LocalMapper::BundleAdjustmentJob {
+  KeyFrame* keyframe = nullptr;
+  std::vector<KeyFrame*> local, fixed;
+  std::vector<MapPoint*> points;
+  std::vector<BaKeyframe> ba_keyframes;
+  std::vector<BaPoint> ba_points;
+  std::vector<BaObservation> ba_observations;
+  std::vector<std::pair<KeyFrame*, MapPoint*>> observation_of;
+  LocalBaResult result;
+  double ms = 0;  // collect + solve
+};
+
+LocalMapper::LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer, MapperSchedule schedule)
     : config_(config), pinhole_(config.camera.Undistorted()),
       intrinsics_(ProjectionIntrinsics::From(config.camera, config.bf, config.tracking.disparity_sigma)), map_(map), timer_(timer),
-      sequential_(sequential) {
+      schedule_(schedule), sequential_(schedule == MapperSchedule::kInline) {
   if (!sequential_) thread_ = std::thread([this] { Loop(); });
 }
 
@@ -30,25 +43,64 @@ LocalMapper::~LocalMapper() { StopThread(); }
 
 void LocalMapper::InsertKeyFrame(KeyFrame* keyframe) {
   if (sequential_) {
-    ProcessKeyFrame(keyframe);
+    ApplyPendingInline();
+    const auto start = std::chrono::steady_clock::now();
+    PrepareKeyFrame(keyframe);
+    if (pending_job_) SolveBundleAdjustment(*pending_job_);
+    pending_ms_ = MillisecondsSince(start);
+    pending_frames_left_ = config_.mapping.bundle_adjustment_lag;
     return;
   }
   {
-    std::lock_guard<std::mutex> lock(queue_mutex_);
+    std::unique_lock<std::mutex> lock(queue_mutex_);
     RethrowThreadError();
+    if (schedule_ == MapperSchedule::kLockstep) {
+      // The previous keyframe's BA result is applied before this keyframe is mapped.
+      apply_requested_ = true;
+      queue_cv_.notify_all();
+      idle_cv_.wait(lock, [this] { return (queue_.empty() && !busy_) || thread_error_; });
+      RethrowThreadError();
+      pending_frames_left_ = config_.mapping.bundle_adjustment_lag;
+    }
     queue_.push_back(keyframe);
-    abort_ba_ = true;
+    abort_ba_ = schedule_ == MapperSchedule::kFree;
   }
-  queue_cv_.notify_one();
+  queue_cv_.notify_all();
+}
+
+void LocalMapper::BeforeFrame() {
+  if (sequential_) {
+    if (pending_keyframe_ && --pending_frames_left_ <= 0) ApplyPendingInline();
+    return;
+  }
+  if (schedule_ != MapperSchedule::kLockstep) return;
+  std::unique_lock<std::mutex> lock(queue_mutex_);
+  idle_cv_.wait(lock, [this] { return (queue_.empty() && (!busy_ || prepared_)) || thread_error_; });
+  RethrowThreadError();
+  if (busy_ && --pending_frames_left_ <= 0) {
+    apply_requested_ = true;
+    queue_cv_.notify_all();
+    idle_cv_.wait(lock, [this] { return !busy_ || thread_error_; });
+    RethrowThreadError();
+  }
 }
 
 bool LocalMapper::Idle() const {
   std::lock_guard<std::mutex> lock(queue_mutex_);
+  // Lockstep: a keyframe between steps (1) and (3) does not make mapping busy for the tracker
+  // (its BA is joined at a fixed point), so the tracker's decisions do not depend on timing.
+  if (schedule_ == MapperSchedule::kLockstep) return queue_.empty() && (!busy_ || prepared_);
   return queue_.empty() && !busy_;
 }
 
 void LocalMapper::WaitUntilIdle() {
+  if (sequential_) {
+    ApplyPendingInline();
+    return;
+  }
   std::unique_lock<std::mutex> lock(queue_mutex_);
+  apply_requested_ = true;
+  queue_cv_.notify_all();
   idle_cv_.wait(lock, [this] { return (queue_.empty() && !busy_) || thread_error_; });
   RethrowThreadError();
 }
@@ -69,6 +121,10 @@ bool LocalMapper::HasQueued() const {
 }
 
 void LocalMapper::Finish() {
+  if (sequential_) {
+    ApplyPendingInline();
+    return;
+  }
   StopThread();
   std::lock_guard<std::mutex> lock(queue_mutex_);
   RethrowThreadError();
@@ -79,8 +135,9 @@ void LocalMapper::StopThread() {
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
     finish_requested_ = true;
+    apply_requested_ = true;
   }
-  queue_cv_.notify_one();
+  queue_cv_.notify_all();
   thread_.join();
 }
 
@@ -94,17 +151,35 @@ void LocalMapper::Loop() {
       keyframe = queue_.front();
       queue_.pop_front();
       busy_ = true;
+      prepared_ = false;
+      if (!finish_requested_) apply_requested_ = false;
       abort_ba_ = false;
     }
     std::exception_ptr error;
     try {
-      ProcessKeyFrame(keyframe);
+      const auto start = std::chrono::steady_clock::now();
+      PrepareKeyFrame(keyframe);
+      if (schedule_ == MapperSchedule::kLockstep) {
+        {
+          std::lock_guard<std::mutex> lock(queue_mutex_);
+          prepared_ = true;
+        }
+        idle_cv_.notify_all();
+      }
+      if (pending_job_) SolveBundleAdjustment(*pending_job_);
+      pending_ms_ = MillisecondsSince(start);
+      if (schedule_ == MapperSchedule::kLockstep) {
+        std::unique_lock<std::mutex> lock(queue_mutex_);
+        queue_cv_.wait(lock, [this] { return apply_requested_; });
+      }
+      FinishKeyFrame(keyframe);
     } catch (...) {
       error = std::current_exception();
     }
     {
       std::lock_guard<std::mutex> lock(queue_mutex_);
       busy_ = false;
+      prepared_ = false;
       if (error) {
         // The thread's exception boundary: the error is kept for the tracking thread, which
         // rethrows it at its next call (insert, wait, finish); nothing more is mapped.
@@ -117,26 +192,35 @@ void LocalMapper::Loop() {
   }
 }
 
-void LocalMapper::ProcessKeyFrame(KeyFrame* keyframe) {
-  const auto start = std::chrono::steady_clock::now();
-  {
-    std::lock_guard<std::mutex> lock(map_.mutex());
-    InsertIntoMap(keyframe);
-    CullRecentPoints(keyframe);
-    CreateNewPoints(keyframe);
-    if (!HasQueued()) FuseWithNeighbours(keyframe);
-  }
+void LocalMapper::PrepareKeyFrame(KeyFrame* keyframe) {
+  pending_keyframe_ = keyframe;
+  pending_job_.reset();
+  std::lock_guard<std::mutex> lock(map_.mutex());
+  InsertIntoMap(keyframe);
+  CullRecentPoints(keyframe);
+  CreateNewPoints(keyframe);
   if (!HasQueued()) {
-    abort_ba_ = false;
-    LocalBundleAdjustment(keyframe);
+    FuseWithNeighbours(keyframe);
+    pending_job_ = CollectBundleAdjustment(keyframe);
   }
+}
+
+void LocalMapper::FinishKeyFrame(KeyFrame* keyframe) {
+  const auto start = std::chrono::steady_clock::now();
+  if (pending_job_) ApplyBundleAdjustment(*pending_job_);
+  pending_job_.reset();
+  pending_keyframe_ = nullptr;
   // Objects take the keyframe even when BA was skipped for a queued keyframe.
   if (after_bundle_adjustment) after_bundle_adjustment(keyframe);
   if (!HasQueued()) {
     std::lock_guard<std::mutex> lock(map_.mutex());
     CullKeyFrames(keyframe);
   }
-  timer_.Add("local_mapping", MillisecondsSince(start));
+  timer_.Add("local_mapping", pending_ms_ + MillisecondsSince(start));
+}
+
+void LocalMapper::ApplyPendingInline() {
+  if (pending_keyframe_) FinishKeyFrame(pending_keyframe_);
 }
 
 void LocalMapper::InsertIntoMap(KeyFrame* keyframe) {
@@ -372,107 +456,121 @@ void LocalMapper::FuseWithNeighbours(KeyFrame* keyframe) {
   keyframe->UpdateConnections();
 }
 
-void LocalMapper::LocalBundleAdjustment(KeyFrame* keyframe) {
+std::unique_ptr<LocalMapper::BundleAdjustmentJob> LocalMapper::CollectBundleAdjustment(KeyFrame* keyframe) {
+  // The map is locked by the caller.
   const auto start = std::chrono::steady_clock::now();
-  std::vector<KeyFrame*> local, fixed;
-  std::vector<MapPoint*> points;
-  std::vector<BaKeyframe> ba_keyframes;
-  std::vector<BaPoint> ba_points;
-  std::vector<BaObservation> ba_observations;
-  std::vector<std::pair<KeyFrame*, MapPoint*>> observation_of;
-  {
-    std::lock_guard<std::mutex> lock(map_.mutex());
-    if (keyframe->bad || map_.NumKeyFrames() < 3) return;
-    local.push_back(keyframe);
-    keyframe->ba_local_for_keyframe = keyframe->id;
-    for (KeyFrame* n : keyframe->ordered_connections) {
-      if (n->bad || n->ba_local_for_keyframe == keyframe->id) continue;
+  if (keyframe->bad || map_.NumKeyFrames() < 3) return nullptr;
+  abort_ba_ = false;
+  auto job = std::make_unique<BundleAdjustmentJob>();
+  job->keyframe = keyframe;
+  std::vector<KeyFrame*>& local = job->local;
+  std::vector<KeyFrame*>& fixed = job->fixed;
+  std::vector<MapPoint*>& points = job->points;
+  local.push_back(keyframe);
+  keyframe->ba_local_for_keyframe = keyframe->id;
+  for (KeyFrame* n : keyframe->ordered_connections) {
+    if (n->bad || n->ba_local_for_keyframe == keyframe->id) continue;
+    n->ba_local_for_keyframe = keyframe->id;
+    local.push_back(n);
+  }
+  if (extra_ba_keyframes) {
+    for (KeyFrame* n : extra_ba_keyframes(keyframe)) {
+      if (!n || n->bad || n->ba_local_for_keyframe == keyframe->id) continue;
       n->ba_local_for_keyframe = keyframe->id;
       local.push_back(n);
     }
-    if (extra_ba_keyframes) {
-      for (KeyFrame* n : extra_ba_keyframes(keyframe)) {
-        if (!n || n->bad || n->ba_local_for_keyframe == keyframe->id) continue;
-        n->ba_local_for_keyframe = keyframe->id;
-        local.push_back(n);
-      }
-    }
-    for (KeyFrame* kf : local) {
-      for (MapPoint* p : kf->MapPoints()) {
-        if (p->ba_local_for_keyframe == keyframe->id) continue;
-        p->ba_local_for_keyframe = keyframe->id;
-        points.push_back(p);
-      }
-    }
-    for (MapPoint* p : points) {
-      for (const auto& [kf, index] : p->observations) {
-        if (kf->bad || kf->ba_local_for_keyframe == keyframe->id || kf->ba_fixed_for_keyframe == keyframe->id) continue;
-        kf->ba_fixed_for_keyframe = keyframe->id;
-        fixed.push_back(kf);
-      }
-    }
-    std::map<const KeyFrame*, int> keyframe_index;
-    for (KeyFrame* kf : local) {
-      keyframe_index[kf] = int(ba_keyframes.size());
-      // The first keyframe anchors the map.
-      ba_keyframes.push_back({kf->id, kf->cam_from_world, kf->id == 0});
-    }
-    for (KeyFrame* kf : fixed) {
-      keyframe_index[kf] = int(ba_keyframes.size());
-      ba_keyframes.push_back({kf->id, kf->cam_from_world, true});
-    }
-    for (size_t pi = 0; pi < points.size(); ++pi) {
-      MapPoint* p = points[pi];
-      ba_points.push_back({p->id, p->position});
-      for (const auto& [kf, index] : p->observations) {
-        auto it = keyframe_index.find(kf);
-        if (it == keyframe_index.end()) continue;
-        const FrameFeatures& f = kf->features;
-        const cv::KeyPoint& kp = f.keypoints_undistorted[size_t(index)];
-        BaObservation o;
-        o.keyframe_index = it->second;
-        o.point_index = int(pi);
-        o.pixel = {kp.pt.x, kp.pt.y};
-        o.u_right = f.HasDepth(size_t(index)) && f.u_right[size_t(index)] >= 0 ? f.u_right[size_t(index)] : -1.0;
-        o.inv_sigma2 = f.scales.inv_level_sigma2[size_t(kp.octave)];
-        ba_observations.push_back(o);
-        observation_of.emplace_back(kf, p);
-      }
+  }
+  for (KeyFrame* kf : local) {
+    for (MapPoint* p : kf->MapPoints()) {
+      if (p->ba_local_for_keyframe == keyframe->id) continue;
+      p->ba_local_for_keyframe = keyframe->id;
+      points.push_back(p);
     }
   }
+  for (MapPoint* p : points) {
+    for (const auto& [kf, index] : p->observations) {
+      if (kf->bad || kf->ba_local_for_keyframe == keyframe->id || kf->ba_fixed_for_keyframe == keyframe->id) continue;
+      kf->ba_fixed_for_keyframe = keyframe->id;
+      fixed.push_back(kf);
+    }
+  }
+  std::map<const KeyFrame*, int> keyframe_index;
+  for (KeyFrame* kf : local) {
+    keyframe_index[kf] = int(job->ba_keyframes.size());
+    // The first keyframe anchors the map.
+    job->ba_keyframes.push_back({kf->id, kf->cam_from_world, kf->id == 0});
+  }
+  for (KeyFrame* kf : fixed) {
+    keyframe_index[kf] = int(job->ba_keyframes.size());
+    job->ba_keyframes.push_back({kf->id, kf->cam_from_world, true});
+  }
+  for (size_t pi = 0; pi < points.size(); ++pi) {
+    MapPoint* p = points[pi];
+    job->ba_points.push_back({p->id, p->position});
+    for (const auto& [kf, index] : p->observations) {
+      auto it = keyframe_index.find(kf);
+      if (it == keyframe_index.end()) continue;
+      const FrameFeatures& f = kf->features;
+      const cv::KeyPoint& kp = f.keypoints_undistorted[size_t(index)];
+      BaObservation o;
+      o.keyframe_index = it->second;
+      o.point_index = int(pi);
+      o.pixel = {kp.pt.x, kp.pt.y};
+      o.u_right = f.HasDepth(size_t(index)) && f.u_right[size_t(index)] >= 0 ? f.u_right[size_t(index)] : -1.0;
+      o.inv_sigma2 = f.scales.inv_level_sigma2[size_t(kp.octave)];
+      job->ba_observations.push_back(o);
+      job->observation_of.emplace_back(kf, p);
+    }
+  }
+  job->ms = MillisecondsSince(start);
+  return job;
+}
+
+void LocalMapper::SolveBundleAdjustment(BundleAdjustmentJob& job) {
+  const auto start = std::chrono::steady_clock::now();
   LocalBaOptions options = LocalBaOptions::FromConfig(config_.mapping, config_.tracking);
-  options.stop_requested = &abort_ba_;
-  const LocalBaResult result = RunLocalBundleAdjustment(ba_keyframes, ba_points, ba_observations, intrinsics_, options);
+  // Only the free schedule lets a new keyframe cut a BA short (which then depends on timing).
+  if (schedule_ == MapperSchedule::kFree) options.stop_requested = &abort_ba_;
+  job.result = RunLocalBundleAdjustment(job.ba_keyframes, job.ba_points, job.ba_observations, intrinsics_, options);
+  job.ms += MillisecondsSince(start);
+}
+
+void LocalMapper::ApplyBundleAdjustment(BundleAdjustmentJob& job) {
+  const auto start = std::chrono::steady_clock::now();
+  const LocalBaResult& result = job.result;
   if (!result.ran) return;
+  KeyFrame* keyframe = job.keyframe;
   std::lock_guard<std::mutex> lock(map_.mutex());
   for (int o : result.outlier_observations) {
-    auto [kf, p] = observation_of[size_t(o)];
+    auto [kf, p] = job.observation_of[size_t(o)];
     if (p->bad || kf->bad) continue;
     kf->ErasePoint(p);
     if (p->EraseObservation(kf)) map_.ErasePoint(p);
   }
-  for (size_t k = 0; k < local.size(); ++k) {
-    if (!local[k]->bad && !ba_keyframes[k].fixed) {
+  for (size_t k = 0; k < job.local.size(); ++k) {
+    KeyFrame* kf = job.local[k];
+    if (!kf->bad && !job.ba_keyframes[k].fixed) {
       if (spdlog::should_log(spdlog::level::debug)) {
-        const Eigen::Vector3d c = ba_keyframes[k].cam_from_world.Inverse().translation();
+        const Eigen::Vector3d c = job.ba_keyframes[k].cam_from_world.Inverse().translation();
         spdlog::debug("BA of keyframe {}: keyframe {} (frame {}) moved {:.1f} mm to {:.4f} {:.4f} {:.4f}",
-                      keyframe->id, local[k]->id, local[k]->frame_id, 1e3 * (c - local[k]->CameraCenter()).norm(),
-                      c.x(), c.y(), c.z());
+                      keyframe->id, kf->id, kf->frame_id, 1e3 * (c - kf->CameraCenter()).norm(), c.x(), c.y(), c.z());
       }
-      local[k]->cam_from_world = ba_keyframes[k].cam_from_world;
+      kf->cam_from_world = job.ba_keyframes[k].cam_from_world;
     }
   }
   spdlog::debug("BA of keyframe {}: {} local, {} fixed keyframes, {} points, {} observations, {} outliers, "
-                "rmse {:.3f} -> {:.3f} px, {} iterations",
-                keyframe->id, local.size(), fixed.size(), points.size(), ba_observations.size(),
-                result.outlier_observations.size(), result.initial_rmse_px, result.final_rmse_px, result.num_iterations);
-  for (size_t pi = 0; pi < points.size(); ++pi) {
-    if (points[pi]->bad) continue;
-    points[pi]->position = ba_points[pi].point_world;
-    points[pi]->UpdateNormalAndDepth();
+                "rmse {:.3f} -> {:.3f} px, {} iterations, {:.1f} ms CPU",
+                keyframe->id, job.local.size(), job.fixed.size(), job.points.size(), job.ba_observations.size(),
+                result.outlier_observations.size(), result.initial_rmse_px, result.final_rmse_px, result.num_iterations,
+                result.cpu_ms);
+  for (size_t pi = 0; pi < job.points.size(); ++pi) {
+    MapPoint* p = job.points[pi];
+    if (p->bad) continue;
+    p->position = job.ba_points[pi].point_world;
+    p->UpdateNormalAndDepth();
   }
   ++num_ba_;
-  timer_.Add("local_ba", MillisecondsSince(start));
+  timer_.Add("local_ba", job.ms + MillisecondsSince(start));
 }
 
 void LocalMapper::CullKeyFrames(KeyFrame* keyframe) {

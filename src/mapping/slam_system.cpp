@@ -10,10 +10,20 @@
 
 namespace voom {
 
+namespace {
+MapperSchedule ScheduleOf(MappingMode mode) {
+  switch (mode) {
+    case MappingMode::kSequential: return MapperSchedule::kInline;
+    case MappingMode::kLockstep: return MapperSchedule::kLockstep;
+    case MappingMode::kFree: default: return MapperSchedule::kFree;
+  }
+}
+}  // namespace
+
 struct SlamSystem::Impl {
   Impl(const SystemConfig& config, MappingMode mode, bool with_objects)
       : config(config), mode(mode), tracker(config, map, timer),
-        mapper(config, map, timer, mode == MappingMode::kSequential) {
+        mapper(config, map, timer, ScheduleOf(mode)) {
     tracker.SetKeyFrameSink(&mapper);
     if (with_objects) {
       objects = std::make_unique<ObjectLandmarks>(config, map);
@@ -51,9 +61,9 @@ SlamSystem::~SlamSystem() {
 }
 
 TrackState SlamSystem::Track(RgbdInput input) {
-  if (impl_->mode == MappingMode::kLockstep) {
+  if (impl_->mode != MappingMode::kFree) {
     const auto start = std::chrono::steady_clock::now();
-    impl_->mapper.WaitUntilIdle();
+    impl_->mapper.BeforeFrame();
     impl_->timer.Add("mapping_wait", MillisecondsSince(start));
   }
   if (impl_->objects) impl_->objects->SetFrameDetections(input.detections);

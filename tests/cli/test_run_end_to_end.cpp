@@ -117,6 +117,28 @@ TEST(RunEndToEnd, DefaultThreadedRunsEqualTheSequentialRun) {
   EXPECT_EQ(ReadTumTrajectory(a + "/trajectory.txt").size(), 60u);
 }
 
+TEST(RunEndToEnd, DeferredBundleAdjustmentIsDeterministicAndChangesWhatTrackingSees) {
+  // With Mapping.bundleAdjustmentLag = 3 a keyframe's BA result reaches the map three frames
+  // later (or at the next keyframe): the lockstep thread must still equal the inline run byte
+  // for byte, and the tracker must really have seen a different map than with a lag of 1.
+  const std::string seq = SyntheticSequence();
+  const std::string lag3_inline = TempDir("l3i"), lag3_thread = TempDir("l3t"), lag1 = TempDir("l1");
+  const std::string common = " --max-frames 60 --objects off --set Mapping.bundleAdjustmentLag=";
+  ASSERT_EQ(RunVoom("run --sequence " + seq + " --out " + lag3_inline + " --sequential" + common + "3").exit_code, 0);
+  ASSERT_EQ(RunVoom("run --sequence " + seq + " --out " + lag3_thread + common + "3").exit_code, 0);
+  ASSERT_EQ(RunVoom("run --sequence " + seq + " --out " + lag1 + common + "1").exit_code, 0);
+  for (const std::string file : {"/trajectory.txt", "/keyframes.txt", "/map.voom"}) {
+    EXPECT_EQ(ReadFile(lag3_inline + file), ReadFile(lag3_thread + file)) << file;
+  }
+  EXPECT_NE(ReadFile(lag3_inline + "/trajectory.txt"), ReadFile(lag1 + "/trajectory.txt"));
+  const auto ate = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + lag3_thread + "/trajectory.txt --no-rpe");
+  EXPECT_LT(ate["ate"]["rmse"].get<double>(), 0.005);
+  // A lag outside [1, 30] is refused with the key's name.
+  const auto bad = RunVoom("run --sequence " + seq + " --out " + TempDir("bad") + common + "0");
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.output.find("Mapping.bundleAdjustmentLag"), std::string::npos) << bad.output;
+}
+
 TEST(RunEndToEnd, FreeMappingRunTracksEveryFrame) {
   const std::string seq = SyntheticSequence();
   const std::string out = TempDir("out");

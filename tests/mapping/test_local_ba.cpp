@@ -234,6 +234,67 @@ TEST(LocalBa, ReducesReprojectionAndPoseErrorAndFindsOutliers) {
   }
 }
 
+// A point seen by a single keyframe of the window carries no information about any pose (its
+// three coordinates absorb the residual): BA leaves it out of the solver and moves it rigidly
+// with its keyframe. The poses must then be what they are without such points, and each such
+// point keeps its keyframe-frame coordinates (so its residual) exactly.
+TEST(LocalBa, SingleObservationPointsFollowTheirKeyframe) {
+  std::mt19937 rng(77);
+  SyntheticWindow window = MakeWindow(5, 1, 200, 0, rng);
+  std::vector<BaKeyframe> keyframes_plain = window.keyframes;
+  std::vector<BaPoint> points_plain = window.points;
+  const LocalBaResult plain = RunLocalBundleAdjustment(keyframes_plain, points_plain, window.observations,
+                                                       TestIntrinsics(), LocalBaOptions());
+  ASSERT_TRUE(plain.ran);
+
+  // The same window plus 40 points, each seen once by a free keyframe (mono and depth).
+  std::vector<BaKeyframe> keyframes = window.keyframes;
+  std::vector<BaPoint> points = window.points;
+  std::vector<BaObservation> observations = window.observations;
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  const ProjectionIntrinsics intrinsics = TestIntrinsics();
+  std::vector<Eigen::Vector3d> in_camera_before;
+  for (int extra = 0; extra < 40; ++extra) {
+    const int k = 1 + extra % 4;
+    const Eigen::Vector3d point_cam(uniform(rng) - 0.5, 0.6 * (uniform(rng) - 0.5), 1.5 + uniform(rng));
+    BaPoint point;
+    point.id = 5000 + extra;
+    point.point_world = keyframes[k].cam_from_world.Inverse() * point_cam;
+    BaObservation observation;
+    observation.keyframe_index = k;
+    observation.point_index = static_cast<int>(points.size());
+    // 0.3 px off the projection at the starting pose: a residual the solver would have removed.
+    observation.pixel = Eigen::Vector2d(intrinsics.fx * point_cam.x() / point_cam.z() + intrinsics.cx + 0.3,
+                                        intrinsics.fy * point_cam.y() / point_cam.z() + intrinsics.cy);
+    if (extra % 2 == 0) observation.u_right = observation.pixel.x() - intrinsics.bf / point_cam.z();
+    points.push_back(point);
+    observations.push_back(observation);
+    in_camera_before.push_back(point_cam);
+  }
+  const LocalBaResult result =
+      RunLocalBundleAdjustment(keyframes, points, observations, intrinsics, LocalBaOptions());
+  ASSERT_TRUE(result.ran);
+  for (size_t k = 0; k < keyframes.size(); ++k) {
+    EXPECT_LT((keyframes[k].cam_from_world.translation() - keyframes_plain[k].cam_from_world.translation()).norm(), 1e-9)
+        << "keyframe " << k;
+    EXPECT_LT(keyframes[k].cam_from_world.rotation().angularDistance(keyframes_plain[k].cam_from_world.rotation()), 1e-9);
+  }
+  for (size_t p = 0; p < window.points.size(); ++p) {
+    EXPECT_LT((points[p].point_world - points_plain[p].point_world).norm(), 1e-9);
+  }
+  double largest_move = 0.0;
+  for (int extra = 0; extra < 40; ++extra) {
+    const BaObservation& observation = observations[window.observations.size() + size_t(extra)];
+    const size_t k = size_t(observation.keyframe_index);
+    const BaPoint& point = points[window.points.size() + size_t(extra)];
+    EXPECT_LT((keyframes[k].cam_from_world * point.point_world - in_camera_before[size_t(extra)]).norm(), 1e-9);
+    const Eigen::Vector3d start_world = window.keyframes[k].cam_from_world.Inverse() * in_camera_before[size_t(extra)];
+    largest_move = std::max(largest_move, (point.point_world - start_world).norm());
+  }
+  // The keyframes moved by centimetres, and their single-observation points with them.
+  EXPECT_GT(largest_move, 0.005);
+}
+
 // Without robust kernels and outlier removal the planted outliers bend the solution: the
 // schedule, not just least squares, is what the test above measures.
 TEST(LocalBa, OutliersHurtWithoutTheSchedule) {

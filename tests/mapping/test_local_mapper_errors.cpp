@@ -30,7 +30,7 @@ class LocalMapperErrors : public ::testing::Test {
   SystemConfig config = SmallConfig();
   Map map;
   StageTimer timer;
-  LocalMapper mapper{config, map, timer, /*sequential=*/false};
+  LocalMapper mapper{config, map, timer, MapperSchedule::kFree};
 };
 
 TEST_F(LocalMapperErrors, ThreadErrorReachesTheCaller) {

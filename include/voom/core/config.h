@@ -90,12 +90,18 @@ struct MappingOptions {
   int ba_iterations_second = 10;  // Mapping.baIterationsSecond: after dropping outliers
   int covisible_keyframes = 10;   // Mapping.covisibleKeyframes: neighbours for triangulation/fusion (ORB-SLAM2 RGB-D: 10)
   double keyframe_redundancy = 0.9;  // Mapping.keyframeRedundancy: cull above this fraction
+  // Mapping.bundleAdjustmentLag: in the deterministic modes (sequential, lockstep), a keyframe's
+  // local BA is solved on a copy while tracking goes on, and its result is applied before
+  // tracking the frame this many frames after the keyframe's (or before the next keyframe,
+  // whichever comes first). 1 = before the very next frame.
+  int bundle_adjustment_lag = 1;
 
   template <class V> void Visit(V&& v) {
     v("Mapping.baIterationsFirst", ba_iterations_first, false);
     v("Mapping.baIterationsSecond", ba_iterations_second, false);
     v("Mapping.covisibleKeyframes", covisible_keyframes, false);
     v("Mapping.keyframeRedundancy", keyframe_redundancy, false);
+    v("Mapping.bundleAdjustmentLag", bundle_adjustment_lag, false);
   }
 };
 

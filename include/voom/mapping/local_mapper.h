@@ -1,14 +1,24 @@
 #pragma once
 // ORB-SLAM2-style local mapping (no loop closure): keyframe insertion, recent map point
 // culling, new points by triangulation with covisible keyframes, fusion of duplicates,
-// local bundle adjustment and redundant-keyframe culling. Runs in its own thread, or
-// inline (`sequential`) for deterministic runs. Objects plug in through
-// `extra_ba_keyframes`: keyframes retrieved through the object graph join local BA.
+// local bundle adjustment and redundant-keyframe culling. Runs inline, or in its own thread
+// either in lockstep with tracking (deterministic, equal to inline) or free (as with a live
+// camera). Objects plug in through `extra_ba_keyframes`: keyframes retrieved through the object
+// graph join local BA.
+//
+// In the deterministic schedules a keyframe is mapped in three steps: (1) insertion, point
+// culling, new points, fusion and the copy of the local BA problem, before tracking goes on;
+// (2) the BA solve on that copy, while tracking goes on (the thread) or at once (inline);
+// (3) the BA result written back, the objects' update and keyframe culling, at a fixed point:
+// before tracking the frame Mapping.bundleAdjustmentLag frames later, or before the next
+// keyframe. The tracker never sees the map between (1) and (3) change, so the results do not
+// depend on timing.
 #include <atomic>
 #include <condition_variable>
 #include <deque>
 #include <functional>
 #include <list>
+#include <memory>
 #include <mutex>
 #include <exception>
 #include <thread>
@@ -22,9 +32,15 @@
 
 namespace voom {
 
+enum class MapperSchedule {
+  kInline,    // in the caller's thread, inside InsertKeyFrame / BeforeFrame
+  kLockstep,  // own thread, joined deterministically (results equal kInline)
+  kFree,      // own thread, never waited for; BA interrupted by new keyframes (ORB-SLAM2)
+};
+
 class LocalMapper : public KeyFrameSink {
  public:
-  LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer, bool sequential);
+  LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer, MapperSchedule schedule);
   ~LocalMapper() override;
 
   void InsertKeyFrame(KeyFrame* keyframe) override;
@@ -32,6 +48,9 @@ class LocalMapper : public KeyFrameSink {
   size_t QueueSize() const override;
   void InterruptBundleAdjustment() override { abort_ba_ = true; }
   void WaitUntilIdle() override;
+  // Deterministic schedules: called before tracking each frame. Waits until step (1) of the last
+  // keyframe is done and applies a BA result that is due (see above).
+  void BeforeFrame();
 
   // Processes everything queued and stops the thread. An exception thrown while mapping in the
   // thread is rethrown here, by WaitUntilIdle() and by the next InsertKeyFrame().
@@ -52,7 +71,6 @@ class LocalMapper : public KeyFrameSink {
   void Loop();
   void StopThread();
   void RethrowThreadError() const;  // with queue_mutex_ held
-  void ProcessKeyFrame(KeyFrame* keyframe);
   void InsertIntoMap(KeyFrame* keyframe);
   void CullRecentPoints(KeyFrame* keyframe);
   void CreateNewPoints(KeyFrame* keyframe);
@@ -64,7 +82,16 @@ class LocalMapper : public KeyFrameSink {
   // caller's precision.
   template <typename T>
   bool WithinChi2(const FrameFeatures& f, size_t index, T u, T v, T u_right) const;
-  void LocalBundleAdjustment(KeyFrame* keyframe);
+  // Local BA in three steps: the problem copied from the map (map locked), solved (map
+  // unlocked), written back (map locked).
+  struct BundleAdjustmentJob;
+  std::unique_ptr<BundleAdjustmentJob> CollectBundleAdjustment(KeyFrame* keyframe);
+  void SolveBundleAdjustment(BundleAdjustmentJob& job);
+  void ApplyBundleAdjustment(BundleAdjustmentJob& job);
+  // Step (1), step (2) and step (3) of mapping a keyframe.
+  void PrepareKeyFrame(KeyFrame* keyframe);
+  void FinishKeyFrame(KeyFrame* keyframe);
+  void ApplyPendingInline();
   void CullKeyFrames(KeyFrame* keyframe);
   bool HasQueued() const;
 
@@ -73,7 +100,8 @@ class LocalMapper : public KeyFrameSink {
   ProjectionIntrinsics intrinsics_;
   Map& map_;
   StageTimer& timer_;
-  const bool sequential_;
+  const MapperSchedule schedule_;
+  const bool sequential_;  // schedule_ == kInline
 
   mutable std::mutex queue_mutex_;
   std::condition_variable queue_cv_;
@@ -83,6 +111,14 @@ class LocalMapper : public KeyFrameSink {
   bool finish_requested_ = false;
   std::exception_ptr thread_error_;  // first exception of the mapping thread
   std::atomic<bool> abort_ba_{false};
+  // The keyframe between steps (1) and (3) and its BA job (null: BA skipped); frames left
+  // until its result is due; lockstep: step (1) done, step (3) asked for.
+  KeyFrame* pending_keyframe_ = nullptr;
+  std::unique_ptr<BundleAdjustmentJob> pending_job_;
+  double pending_ms_ = 0;  // time spent on steps (1) and (2), for the local_mapping timer
+  int pending_frames_left_ = 0;
+  bool prepared_ = false;
+  bool apply_requested_ = false;
   std::list<MapPoint*> recent_points_;
   size_t num_ba_ = 0;
   std::thread thread_;
