@@ -21,9 +21,11 @@ namespace voom::cli {
 
 class FramePrefetcher {
  public:
-  // `detections` may be null. `capacity` frames are read ahead when `prefetch` is on.
+  // `detections` may be null. `capacity` frames are read ahead when `prefetch` is on: enough
+  // to keep decoding and extraction busy while tracking waits for a local BA (40-100 ms, i.e.
+  // several frames; about 2 MB per frame).
   FramePrefetcher(const TumSequence& sequence, const SystemConfig& config, const DetectionFile* detections,
-                  size_t total, bool prefetch, size_t capacity = 3);
+                  size_t total, bool prefetch, size_t capacity = 8);
   ~FramePrefetcher();
   FramePrefetcher(const FramePrefetcher&) = delete;
   FramePrefetcher& operator=(const FramePrefetcher&) = delete;

@@ -1,0 +1,99 @@
+// The object coupling itself, end to end: on the synthetic revisit with texture loss
+// (`voom synth --preset revisit --texture-loss`), point tracking alone is starved when the
+// camera is back at the desk (the room and the table fade to flat colour, only the objects keep
+// their texture), so it keeps the drift of the walls. Object-guided odometry must find the old
+// desk points again through the associated objects and remove that drift.
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "support/test_support.h"
+#include "voom/eval/trajectory_eval.h"
+#include "voom/io/trajectory.h"
+
+namespace voom {
+namespace {
+
+namespace fs = std::filesystem;
+using test::RunVoom;
+using test::TempDir;
+
+// RMSE (m) of the camera positions at the end of the revisit (t >= 21 s, back on the first
+// loop's views) once the estimate is aligned to the ground truth on the first 4 s alone: the
+// drift the camera still has when it is back where it started (as bench/synth_revisit.sh).
+double RevisitError(const std::string& groundtruth_path, const std::string& estimate_path) {
+  const std::vector<StampedPose> groundtruth = ReadTumTrajectory(groundtruth_path);
+  const std::vector<StampedPose> estimate = ReadTumTrajectory(estimate_path);
+  EXPECT_FALSE(groundtruth.empty());
+  EXPECT_FALSE(estimate.empty());
+  if (groundtruth.empty() || estimate.empty()) return 1e9;
+  std::vector<double> gt_times;
+  for (const StampedPose& pose : groundtruth) gt_times.push_back(pose.timestamp);
+  const double start = groundtruth.front().timestamp;
+  std::vector<Eigen::Vector3d> first_est, first_gt, end_est, end_gt;
+  for (const StampedPose& pose : estimate) {
+    const StampedPose& truth = groundtruth[FindClosestIndex(gt_times, pose.timestamp)];
+    if (std::abs(truth.timestamp - pose.timestamp) > 0.02) continue;
+    const double t = pose.timestamp - start;
+    if (t < 4.0) {
+      first_est.push_back(pose.world_from_cam.translation());
+      first_gt.push_back(truth.world_from_cam.translation());
+    } else if (t >= 21.0) {
+      end_est.push_back(pose.world_from_cam.translation());
+      end_gt.push_back(truth.world_from_cam.translation());
+    }
+  }
+  EXPECT_GT(first_est.size(), 60u);
+  EXPECT_GT(end_est.size(), 60u);
+  const Sim3Alignment gt_from_est = AlignPositions(first_est, first_gt, AlignmentMode::kSE3);
+  double sum = 0.0;
+  for (size_t i = 0; i < end_est.size(); ++i) sum += (gt_from_est.Apply(end_est[i]) - end_gt[i]).squaredNorm();
+  return end_est.empty() ? 1e9 : std::sqrt(sum / double(end_est.size()));
+}
+
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+TEST(RevisitCoupling, ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarved) {
+  // 320 x 240 keeps the generator and the two runs to a couple of minutes; the full-size
+  // sequence behaves the same (README, the synthetic revisit ablation).
+  const std::string seq = (fs::path(test::BinaryDir()) / "test_tmp" /
+                           ("revisit_starved_" + std::to_string(::getpid()))).string();
+  fs::remove_all(seq);
+  const auto synth = RunVoom("synth --out " + seq + " --preset revisit --seed 2 --texture-loss --width 320 --height 240");
+  ASSERT_EQ(synth.exit_code, 0) << synth.output;
+
+  const std::string points_only = TempDir("points"), full = TempDir("full");
+  const auto a = RunVoom("run --sequence " + seq + " --out " + points_only + " --detections none");
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  const auto b = RunVoom("run --sequence " + seq + " --out " + full);
+  ASSERT_EQ(b.exit_code, 0) << b.output;
+
+  const double points_error = RevisitError(seq + "/groundtruth.txt", points_only + "/trajectory.txt");
+  const double full_error = RevisitError(seq + "/groundtruth.txt", full + "/trajectory.txt");
+  std::printf("[revisit] error at the end of the revisit: points only %.4f m, objects full %.4f m\n", points_error,
+              full_error);
+  // Measured 0.038 m against 0.0038 m (2026-12-17). Points only keeps centimetres of drift;
+  // with objects the old desk points pull the camera back to millimetres.
+  EXPECT_GT(points_error, 0.015);
+  EXPECT_LT(full_error, 0.01);
+  EXPECT_LT(full_error, 0.4 * points_error);
+
+  // The recovery goes through object-guided matches that survive the pose optimisation.
+  const auto stats = ReadJson(full + "/stats.json");
+  EXPECT_GT(stats["guided"]["matches"].get<int>(), 1000);
+  EXPECT_GT(stats["guided"]["inliers_after_first_optimisation"].get<int>(), 1000);
+  EXPECT_EQ(ReadJson(points_only + "/stats.json")["guided"]["matches"].get<int>(), 0);
+  fs::remove_all(seq);
+}
+
+}  // namespace
+}  // namespace voom
