@@ -53,6 +53,11 @@ void LocalMapper::WaitUntilIdle() {
   RethrowThreadError();
 }
 
+bool LocalMapper::Failed() const {
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  return thread_error_ != nullptr;
+}
+
 void LocalMapper::RethrowThreadError() const {
   if (thread_error_) std::rethrow_exception(thread_error_);
 }

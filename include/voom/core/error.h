@@ -30,4 +30,18 @@ class OutputError : public Error {
   using Error::Error;
 };
 
+// A library call out of order, e.g. voom::System::Track() after Shutdown().
+class UsageError : public Error {
+ public:
+  using Error::Error;
+};
+
+// Something went wrong inside voom that is none of the above (a bug, not the user's input):
+// an exception of another type caught at a thread's boundary. what() names the thread and
+// carries the original message.
+class InternalError : public Error {
+ public:
+  using Error::Error;
+};
+
 }  // namespace voom

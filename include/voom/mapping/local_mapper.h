@@ -36,6 +36,9 @@ class LocalMapper : public KeyFrameSink {
   // Processes everything queued and stops the thread. An exception thrown while mapping in the
   // thread is rethrown here, by WaitUntilIdle() and by the next InsertKeyFrame().
   void Finish();
+  // True once the mapping thread has stopped on an error (the one the calls above rethrow),
+  // so a caller can tell that error from its own thread's.
+  bool Failed() const;
 
   // Hook (objects): extra keyframes for the local BA of `keyframe`, called with the map
   // locked. They are optimised with the local window.
