@@ -52,6 +52,10 @@ voom_module(map src/map voom_features voom_objects voom_io)
 voom_module(tracking src/tracking voom_map Ceres::ceres opencv_calib3d)
 voom_module(mapping src/mapping voom_map voom_tracking Ceres::ceres)
 voom_module(synth src/synth voom_objects voom_io opencv_imgproc)
+# voom::System (include/voom/system.h): owns the threads (prefetch, local mapping); its
+# private headers stay in src/system/.
+voom_module(system src/system voom_mapping voom_io)
+target_include_directories(voom_system PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/system)
 
 voom_module(export export voom_map)
 voom_module(viewer viewer voom_map)
@@ -63,8 +67,7 @@ include(viewer/CMakeLists.txt)
 file(GLOB VOOM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(voom ${VOOM_CLI_SOURCES})
 target_include_directories(voom PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(voom PRIVATE voom_eval voom_synth voom_mapping voom_tracking voom_export voom_viewer
-  CLI11::CLI11)
+target_link_libraries(voom PRIVATE voom_system voom_eval voom_synth voom_export voom_viewer CLI11::CLI11)
 
 if(VOOM_FUZZ)
   include(fuzz/CMakeLists.txt)

@@ -10,13 +10,12 @@
 #include <spdlog/spdlog.h>
 
 #include "cli/commands.h"
-#include "cli/frame_prefetcher.h"
 #include "voom/core/atomic_file.h"
 #include "voom/core/error.h"
 #include "voom/core/output_set.h"
 #include "voom/core/progress.h"
 #include "voom/io/tum_sequence.h"
-#include "voom/mapping/slam_system.h"
+#include "voom/system.h"
 #include "voom/viewer/snapshot.h"
 
 
@@ -104,10 +103,11 @@ int Run(const RunArgs& args) {
     if (eq == std::string::npos) throw ConfigError("--set " + kv + ": expected Key=Value");
     config.Set(kv.substr(0, eq), kv.substr(eq + 1));
   }
-  if (!args.objects.empty()) config.objects.mode = args.objects;
-  if (!args.association.empty()) config.objects.association = args.association;
-  if (!args.observation.empty()) config.objects.observation = args.observation;
-  config.Check();
+  SystemOptions options;
+  options.objects_mode = args.objects;
+  options.association = args.association;
+  options.observation = args.observation;
+  config = System::Configured(std::move(config), options);  // checked before the detections are read
 
   std::unique_ptr<DetectionFile> detections;
   std::string detections_path = args.detections;
@@ -120,7 +120,7 @@ int Run(const RunArgs& args) {
     spdlog::info("detections: {} ({} frames, {} detections)", detections_path, detections->frames().size(),
                  detections->NumDetections());
   }
-  const bool objects_enabled = detections != nullptr;
+  options.objects = detections != nullptr;
 
   const size_t total = args.max_frames > 0 ? std::min<size_t>(args.max_frames, sequence.size()) : sequence.size();
   // Before any work: the folder must take the outputs, which replace the previous run's together.
@@ -129,28 +129,28 @@ int Run(const RunArgs& args) {
 
   // --sequential: one thread. Default: frames are read and their features extracted on a
   // prefetch thread while tracking and local mapping run in lockstep (same results).
-  const MappingMode mode =
+  options.mapping =
       args.sequential ? MappingMode::kSequential : (args.free_mapping ? MappingMode::kFree : MappingMode::kLockstep);
-  SlamSystem system(config, mode, objects_enabled);
-  FramePrefetcher frames(sequence, config, detections.get(), total, !args.sequential);
+  System system(config, options);
   Progress progress("voom run", total);
-  for (size_t i = 0; i < total; ++i) {
-    system.Track(frames.Next());
-    progress.Update(i + 1);
-  }
+  SequenceOptions run;
+  run.max_frames = total;
+  run.detections = detections.get();
+  run.progress = [&progress](size_t done, size_t) { progress.Update(done); };
+  system.RunSequence(sequence, run);
   progress.Finish();
-  system.Finish();
+  system.Shutdown();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const double duration =
       total > 1 ? sequence.entry(total - 1).rgb_time - sequence.entry(0).rgb_time + 1.0 / config.fps : 1.0 / config.fps;
 
-  WriteTumTrajectory(outputs.Path("trajectory.txt"), system.FrameTrajectory());
+  WriteTumTrajectory(outputs.Path("trajectory.txt"), system.Trajectory());
   WriteTumTrajectory(outputs.Path("keyframes.txt"), system.KeyframeTrajectory());
-  const MapData map = system.ExportMap(fs::absolute(args.sequence).lexically_normal().string());
+  const MapData map = system.ExportMap();
   SaveMapFile(outputs.Path("map.voom"), map);
-  WriteObjectFile(outputs.Path("objects.json"), system.ExportObjects(), true);
+  WriteObjectFile(outputs.Path("objects.json"), system.Objects(), true);
   const RunStats stats = system.Stats();
-  WriteStats(outputs.Path("stats.json"), stats, wall, duration, config, objects_enabled);
+  WriteStats(outputs.Path("stats.json"), stats, wall, duration, config, system.objects_enabled());
   if (args.snapshot) {
     viewer::RenderOptions render;
     render.trajectory_path = outputs.Path("trajectory.txt");

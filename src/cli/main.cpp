@@ -32,6 +32,9 @@ int main(int argc, char** argv) {
   if (!action) return 0;
   try {
     return action();
+  } catch (const voom::InternalError& e) {
+    std::fprintf(stderr, "voom: internal error: %s\n", e.what());
+    return 3;
   } catch (const voom::Error& e) {
     std::fprintf(stderr, "voom: error: %s\n", e.what());
     return 1;

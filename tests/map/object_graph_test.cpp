@@ -144,7 +144,7 @@ TEST(ObjectGraph, RandomOperationsKeepTheGraphExact) {
   ExpectConsistent(map, "end of random operations");
   MapData data = map.ToData();
   ASSERT_FALSE(data.object_covisibility.empty());
-  // A saved map carries its camera (checked on load), as SlamSystem::ExportMap sets it.
+  // A saved map carries its camera (checked on load), as System::ExportMap sets it.
   data.camera.fx = data.camera.fy = 525;
   data.camera.cx = 319.5;
   data.camera.cy = 239.5;

@@ -1,4 +1,4 @@
-#include "cli/frame_prefetcher.h"
+#include "frame_prefetcher.h"
 
 #include <chrono>
 #include <string>
@@ -8,7 +8,7 @@
 #include "voom/core/error.h"
 #include "voom/core/timing.h"
 
-namespace voom::cli {
+namespace voom {
 
 FramePrefetcher::FramePrefetcher(const TumSequence& sequence, const SystemConfig& config,
                                  const DetectionFile* detections, size_t total, bool prefetch, size_t capacity)
@@ -86,4 +86,4 @@ RgbdInput FramePrefetcher::Next() {
   return input;
 }
 
-}  // namespace voom::cli
+}  // namespace voom
