@@ -39,3 +39,7 @@ voom_test(synth voom_synth opencv_features2d)
 voom_test(export voom_export voom_synth)  # synth: ground-truth surfaces of the synthetic scene
 voom_test(viewer voom_viewer voom_eval)
 voom_test(cli voom_io voom_eval voom_map opencv_imgcodecs opencv_imgproc)
+voom_test(system voom_system opencv_imgcodecs opencv_imgproc)
+# src/system/system_test_access.h: fault injection into the System's threads.
+target_include_directories(test_system PRIVATE ${PROJECT_SOURCE_DIR}/src)
+
