@@ -28,6 +28,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+include(GNUInstallDirs)
 
 # A module is a static library built from src/<name>/*.cpp (or <name>/*.cpp for
 # the top-level export/ and viewer/ folders) with public headers in include/.
@@ -39,7 +40,10 @@ function(voom_module name dir)
     file(WRITE ${_srcs} "namespace voom { void voom_${name}_empty() {} }\n")
   endif()
   add_library(voom_${name} STATIC ${_srcs})
-  target_include_directories(voom_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  # Installed modules find their headers under the install prefix (see Install below).
+  target_include_directories(voom_${name} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_features(voom_${name} PUBLIC cxx_std_17)
   target_link_libraries(voom_${name} PUBLIC ${ARGN})
 endfunction()
 
@@ -68,6 +72,8 @@ file(GLOB VOOM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli
 add_executable(voom ${VOOM_CLI_SOURCES})
 target_include_directories(voom PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(voom PRIVATE voom_system voom_eval voom_synth voom_export voom_viewer CLI11::CLI11)
+
+include(cmake/install.cmake)
 
 if(VOOM_FUZZ)
   include(fuzz/CMakeLists.txt)
