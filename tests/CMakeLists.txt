@@ -43,3 +43,11 @@ voom_test(system voom_system opencv_imgcodecs opencv_imgproc)
 # src/system/system_test_access.h: fault injection into the System's threads.
 target_include_directories(test_system PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
+# The installed package: `cmake --install` into a temporary prefix, then examples/ configured
+# with find_package(voom), built and run on a short synthetic sequence made by the installed
+# binary (tests/install/consumer_test.cmake; ~30 s, most of it compiling the example).
+add_test(NAME install.ExampleConsumerBuildsAgainstTheInstalledPackage
+  COMMAND ${CMAKE_COMMAND} -DVOOM_BUILD_DIR=${PROJECT_BINARY_DIR} -DVOOM_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DWORK_DIR=${PROJECT_BINARY_DIR}/test_tmp/install_consumer -DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/install/consumer_test.cmake)
+set_tests_properties(install.ExampleConsumerBuildsAgainstTheInstalledPackage PROPERTIES TIMEOUT 600)

@@ -1,0 +1,59 @@
+# ctest: the installed package works for a consumer. Installs the build tree into a temporary
+# prefix, configures examples/run_sequence against it with find_package(voom) (and nothing
+# from the build or source tree), builds it, makes a short synthetic sequence with the
+# installed `voom` binary and runs the example on it.
+# Arguments: VOOM_BUILD_DIR, VOOM_SOURCE_DIR, WORK_DIR, CMAKE_BUILD_TYPE.
+cmake_minimum_required(VERSION 3.16)
+
+function(run_step name)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE code OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT code EQUAL 0)
+    message(FATAL_ERROR "${name} failed (${code}):\n${out}\n${err}")
+  endif()
+  set(STEP_OUTPUT "${out}" PARENT_SCOPE)
+  string(TIMESTAMP now "%s")
+  math(EXPR seconds "${now} - ${START}")
+  message(STATUS "${name}: done (${seconds} s since start)")
+endfunction()
+
+string(TIMESTAMP START "%s")
+file(REMOVE_RECURSE ${WORK_DIR})
+set(PREFIX ${WORK_DIR}/prefix)
+
+run_step("cmake --install" ${CMAKE_COMMAND} --install ${VOOM_BUILD_DIR} --prefix ${PREFIX})
+foreach(required bin/voom include/voom/system.h)
+  if(NOT EXISTS ${PREFIX}/${required})
+    message(FATAL_ERROR "the install has no ${required}")
+  endif()
+endforeach()
+file(GLOB_RECURSE config_files ${PREFIX}/*/voomConfig.cmake)
+file(GLOB_RECURSE version_files ${PREFIX}/*/voomConfigVersion.cmake)
+if(NOT config_files OR NOT version_files)
+  message(FATAL_ERROR "the install has no voomConfig.cmake / voomConfigVersion.cmake")
+endif()
+file(GLOB_RECURSE residuals ${PREFIX}/include/*/reprojection_residuals.h)
+if(residuals)
+  message(FATAL_ERROR "an implementation header (Ceres) was installed: ${residuals}")
+endif()
+
+# The consumer sees the prefix only: no package registry, no path into this project.
+run_step("configure the example" ${CMAKE_COMMAND} -S ${VOOM_SOURCE_DIR}/examples/run_sequence -B ${WORK_DIR}/build
+  -DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE} -DCMAKE_PREFIX_PATH=${PREFIX}
+  -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF -DCMAKE_FIND_PACKAGE_NO_PACKAGE_REGISTRY=ON)
+file(READ ${WORK_DIR}/build/CMakeCache.txt cache)
+string(REGEX MATCH "voom_DIR:PATH=[^\n]*" voom_dir "${cache}")
+string(FIND "${voom_dir}" "${PREFIX}" in_prefix)
+if(in_prefix EQUAL -1)
+  message(FATAL_ERROR "find_package(voom) did not find the installed package: ${voom_dir}")
+endif()
+run_step("build the example" ${CMAKE_COMMAND} --build ${WORK_DIR}/build -j2)
+
+run_step("voom synth (installed binary)" ${PREFIX}/bin/voom synth --out ${WORK_DIR}/seq --preset easy --frames 20
+  --seed 4)
+run_step("run the example" ${WORK_DIR}/build/run_sequence ${WORK_DIR}/seq)
+string(REGEX MATCHALL "[0-9.]+ ok [-0-9.]+ [-0-9.]+ [-0-9.]+" tracked_lines "${STEP_OUTPUT}")
+list(LENGTH tracked_lines tracked)
+if(NOT tracked EQUAL 20 OR NOT STEP_OUTPUT MATCHES "tracked 20 of 20 frames")
+  message(FATAL_ERROR "the example tracked ${tracked} of 20 frames:\n${STEP_OUTPUT}")
+endif()
+message(STATUS "example output (last line): tracked 20 of 20 frames")
