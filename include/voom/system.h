@@ -91,7 +91,7 @@ struct SystemOptions {
   std::string sequence_dir;
 };
 
-// One RGB-D frame, in memory.
+// One RGB-D frame, in memory. Track() copies the images: the caller may reuse the buffers.
 struct RgbdFrame {
   double timestamp = 0;  // seconds, the colour image's time
   // 8-bit colour in OpenCV's BGR order, as cv::imread returns an image file (1 or 4

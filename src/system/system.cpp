@@ -181,7 +181,9 @@ struct System::Impl {
     } else if (frame.color.channels() == 4) {
       cv::cvtColor(frame.color, input.color, cv::COLOR_BGRA2BGR);
     } else if (frame.color.channels() == 3) {
-      input.color = frame.color;
+      // A copy: keyframes keep their images for the mapping thread, and a camera driver may
+      // reuse the caller's buffer for the next frame.
+      input.color = frame.color.clone();
     } else {
       throw InputError(name + ": colour image must have 1, 3 or 4 channels");
     }
@@ -189,7 +191,7 @@ struct System::Impl {
     if (frame.depth.type() == CV_16UC1) {
       frame.depth.convertTo(input.depth, CV_32F, 1.0 / config.depth_map_factor);
     } else if (frame.depth.type() == CV_32FC1) {
-      input.depth = frame.depth;
+      input.depth = frame.depth.clone();
     } else {
       throw InputError(name + ": depth image must be CV_32FC1 (metres) or CV_16UC1 (sensor units)");
     }
