@@ -41,18 +41,22 @@ namespace fs = std::filesystem;
 // Reading README.md
 
 // Every line of a fenced block, comments stripped and continuation lines joined, in order.
+// Blocks fenced with a language other than a shell's (```cpp, ```cmake, ```text) are source
+// code or drawings, not commands, and are left out (examples/ holds the tested program).
 std::vector<std::string> ReadmeBlockLines() {
   std::ifstream in(test::SourceDir() + "/README.md");
   EXPECT_TRUE(in.good()) << "README.md not found in " << test::SourceDir();
   std::vector<std::string> lines;
   std::string line, pending;
-  bool in_block = false;
+  bool in_block = false, commands = true;
   while (std::getline(in, line)) {
     if (line.rfind("```", 0) == 0) {
       in_block = !in_block;
+      const std::string language = line.substr(3);
+      commands = language.empty() || language == "sh" || language == "bash";
       continue;
     }
-    if (!in_block) continue;
+    if (!in_block || !commands) continue;
     const auto hash = line.find(" #");
     if (hash != std::string::npos) line = line.substr(0, hash);
     while (!line.empty() && line.back() == ' ') line.pop_back();
@@ -73,6 +77,13 @@ std::vector<std::string> ReadmeBlockLines() {
 const std::set<std::string> kNotVoomCommands = {
     "scripts/demo.sh",  // installs packages and builds: what the whole test suite stands on
     "scripts/test.sh",  // runs this test suite
+    // Installing and packaging: tests/install/consumer_test.cmake installs into a temporary prefix
+    // and builds examples/run_sequence against it (the cpack and apt lines are not run by tests:
+    // they write into the build folder / the system).
+    "cmake --install build --prefix /opt/voom",
+    "(cd build && cpack -G DEB)",
+    "apt install ./build/voom_0.1.0_amd64.deb ./build/voom-dev_0.1.0_amd64.deb",
+    "cmake -S examples/run_sequence -B build-example -DCMAKE_PREFIX_PATH=/opt/voom",
 };
 
 std::vector<std::string> ReadmeVoomCommands() {
