@@ -85,6 +85,17 @@ void LocalMapper::BeforeFrame() {
   }
 }
 
+void LocalMapper::WaitUntilMapSettled() {
+  if (sequential_) return;
+  if (schedule_ == MapperSchedule::kFree) {
+    WaitUntilIdle();
+    return;
+  }
+  std::unique_lock<std::mutex> lock(queue_mutex_);
+  idle_cv_.wait(lock, [this] { return (queue_.empty() && (!busy_ || prepared_)) || thread_error_; });
+  RethrowThreadError();
+}
+
 bool LocalMapper::Idle() const {
   std::lock_guard<std::mutex> lock(queue_mutex_);
   // Lockstep: a keyframe between steps (1) and (3) does not make mapping busy for the tracker
@@ -103,6 +114,11 @@ void LocalMapper::WaitUntilIdle() {
   queue_cv_.notify_all();
   idle_cv_.wait(lock, [this] { return (queue_.empty() && !busy_) || thread_error_; });
   RethrowThreadError();
+}
+
+bool LocalMapper::Failed() const {
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  return thread_error_ != nullptr;
 }
 
 void LocalMapper::RethrowThreadError() const {

@@ -48,6 +48,10 @@ class LocalMapper : public KeyFrameSink {
   size_t QueueSize() const override;
   void InterruptBundleAdjustment() override { abort_ba_ = true; }
   void WaitUntilIdle() override;
+  // Blocks until the map is what the tracker's next frame will see, without bringing a pending
+  // BA result forward (lockstep: step (1) of the last keyframe done; free: everything queued
+  // mapped; inline: nothing to wait for). For readers of the map between frames.
+  void WaitUntilMapSettled();
   // Deterministic schedules: called before tracking each frame. Waits until step (1) of the last
   // keyframe is done and applies a BA result that is due (see above).
   void BeforeFrame();
@@ -55,6 +59,9 @@ class LocalMapper : public KeyFrameSink {
   // Processes everything queued and stops the thread. An exception thrown while mapping in the
   // thread is rethrown here, by WaitUntilIdle() and by the next InsertKeyFrame().
   void Finish();
+  // True once the mapping thread has stopped on an error (the one the calls above rethrow),
+  // so a caller can tell that error from its own thread's.
+  bool Failed() const;
 
   // Hook (objects): extra keyframes for the local BA of `keyframe`, called with the map
   // locked. They are optimised with the local window.

@@ -1,23 +1,43 @@
 #pragma once
-// Reads the frames of a TUM sequence in order: colour, depth and detections, checked
-// against the camera file. With prefetching on, a background thread reads the next
-// frames and extracts their ORB features while the caller tracks and maps the current
-// one; extraction uses the same settings as the tracker, so results do not change.
+// Internal to the system module. Reads the frames of a TUM sequence in order: colour,
+// depth and detections, checked against the camera file. With prefetching on, a background
+// thread reads the next frames and extracts their ORB features while the caller tracks and
+// maps the current one; extraction uses the same settings as the tracker, so results do
+// not change.
 #include <condition_variable>
 #include <cstddef>
 #include <deque>
 #include <exception>
+#include <limits>
 #include <mutex>
 #include <optional>
+#include <string>
 #include <thread>
+
+#include <opencv2/core/mat.hpp>
 
 #include "voom/core/config.h"
 #include "voom/features/frame_features.h"
 #include "voom/io/detections.h"
 #include "voom/io/tum_sequence.h"
-#include "voom/mapping/slam_system.h"
 
-namespace voom::cli {
+namespace voom {
+
+// One frame as the tracker takes it: colour BGR as the tracker wants it, depth in metres.
+struct RgbdInput {
+  double timestamp = 0;
+  // The depth image's own time (TUM depth.txt); NaN = taken with the colour image.
+  double depth_timestamp = std::numeric_limits<double>::quiet_NaN();
+  cv::Mat color;                 // 8-bit BGR
+  cv::Mat depth;                 // CV_32F metres, 0 = no reading, registered to colour
+  const FrameDetections* detections = nullptr;  // nullptr = none for this frame
+  std::string rgb_path;          // relative to the sequence folder (stored in keyframes)
+  std::string depth_path;
+  // Features extracted ahead (FramePrefetcher) and the time that took; empty: the tracker
+  // extracts them.
+  std::optional<FrameFeatures> features;
+  double extraction_ms = 0;
+};
 
 class FramePrefetcher {
  public:
@@ -31,8 +51,10 @@ class FramePrefetcher {
   FramePrefetcher& operator=(const FramePrefetcher&) = delete;
 
   // The next frame, in order. Rethrows the error (e.g. InputError) of a frame that could
-  // not be read. Call at most `total` times.
+  // not be read; prefetching() tells whether it happened on the prefetch thread.
+  // Call at most `total` times.
   RgbdInput Next();
+  bool prefetching() const { return thread_.joinable(); }
 
  private:
   RgbdInput Read(size_t index) const;
@@ -54,4 +76,4 @@ class FramePrefetcher {
   std::thread thread_;
 };
 
-}  // namespace voom::cli
+}  // namespace voom
