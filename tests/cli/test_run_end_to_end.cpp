@@ -121,6 +121,7 @@ TEST(RunEndToEnd, DeferredBundleAdjustmentIsDeterministicAndChangesWhatTrackingS
   // With Mapping.bundleAdjustmentLag = 3 a keyframe's BA result reaches the map three frames
   // later (or at the next keyframe): the lockstep thread must still equal the inline run byte
   // for byte, and the tracker must really have seen a different map than with a lag of 1.
+  // (The default lag, 2, is covered by DefaultThreadedRunsEqualTheSequentialRun.)
   const std::string seq = SyntheticSequence();
   const std::string lag3_inline = TempDir("l3i"), lag3_thread = TempDir("l3t"), lag1 = TempDir("l1");
   const std::string common = " --max-frames 60 --objects off --set Mapping.bundleAdjustmentLag=";

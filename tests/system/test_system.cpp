@@ -224,12 +224,19 @@ TEST(SystemApi, ConfigErrorsComeFromTheConstructor) {
 TEST(SystemApi, AMappingThreadErrorReachesTheCaller) {
   SystemOptions options;
   options.mapping = MappingMode::kLockstep;
-  System system(Fr1Config(), options);
+  const SystemConfig config = Fr1Config();
+  System system(config, options);
   SystemTestAccess::FailMappingAfterKeyframes(system, 1, [] { throw std::out_of_range("injected fault"); });
   EXPECT_EQ(system.Track(TexturedFrame(0.0)), TrackState::kOk);  // the first keyframe goes to the mapping thread
+  // The objects update after the first keyframe's BA (where the fault is) is joined before the
+  // frame Mapping.bundleAdjustmentLag frames later; the frames before it track normally.
+  const int lag = config.mapping.bundle_adjustment_lag;
+  for (int frame = 1; frame < lag; ++frame) {
+    EXPECT_EQ(system.Track(TexturedFrame(frame / 30.0, frame)), TrackState::kOk) << frame;
+  }
   for (int attempt = 0; attempt < 2; ++attempt) {
     try {
-      system.Track(TexturedFrame(1.0 / 30, 1));
+      system.Track(TexturedFrame(lag / 30.0, lag));
       FAIL() << "Track() returned although the mapping thread threw";
     } catch (const InternalError& e) {
       EXPECT_EQ(std::string(e.what()), "local mapping thread: injected fault");
@@ -237,7 +244,7 @@ TEST(SystemApi, AMappingThreadErrorReachesTheCaller) {
   }
   EXPECT_THROW(system.Shutdown(), InternalError);
   EXPECT_NO_THROW(system.Shutdown());
-  EXPECT_EQ(system.Trajectory().size(), 1u);  // what was tracked stays readable
+  EXPECT_EQ(system.Trajectory().size(), size_t(lag));  // what was tracked stays readable
 }
 
 TEST(SystemApi, VoomErrorsFromTheMappingThreadKeepTheirType) {
@@ -262,18 +269,22 @@ TEST(SystemApi, VoomErrorsFromTheMappingThreadKeepTheirType) {
 TEST(SystemApi, OtherErrorsInTheCallersThreadNameIt) {
   SystemOptions options;
   options.mapping = MappingMode::kSequential;
-  System system(Fr1Config(), options);
+  const SystemConfig config = Fr1Config();
+  System system(config, options);
   SystemTestAccess::FailMappingAfterKeyframes(system, 1, [] { throw std::logic_error("bug"); });
   // Inline, the first keyframe's objects update (after its local BA) runs where a lockstep
-  // thread's would be joined: before tracking the next frame.
-  EXPECT_EQ(system.Track(TexturedFrame(0.0)), TrackState::kOk);
+  // thread's would be joined: before tracking the frame Mapping.bundleAdjustmentLag later.
+  const int lag = config.mapping.bundle_adjustment_lag;
+  for (int frame = 0; frame < lag; ++frame) {
+    EXPECT_EQ(system.Track(TexturedFrame(frame / 30.0, frame)), TrackState::kOk) << frame;
+  }
   try {
-    system.Track(TexturedFrame(1.0 / 30, 1));
+    system.Track(TexturedFrame(lag / 30.0, lag));
     FAIL() << "no error";
   } catch (const InternalError& e) {
     EXPECT_EQ(std::string(e.what()), "tracking and mapping: bug");
   }
-  EXPECT_THROW(system.Track(TexturedFrame(2.0 / 30, 2)), InternalError);  // kept
+  EXPECT_THROW(system.Track(TexturedFrame((lag + 1) / 30.0, lag + 1)), InternalError);  // kept
 }
 
 // A tiny TUM-layout sequence of textured frames, the third colour image corrupt: the prefetch

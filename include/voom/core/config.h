@@ -93,8 +93,9 @@ struct MappingOptions {
   // Mapping.bundleAdjustmentLag: in the deterministic modes (sequential, lockstep), a keyframe's
   // local BA is solved on a copy while tracking goes on, and its result is applied before
   // tracking the frame this many frames after the keyframe's (or before the next keyframe,
-  // whichever comes first). 1 = before the very next frame.
-  int bundle_adjustment_lag = 1;
+  // whichever comes first). 1 = before the very next frame. 2: the solve overlaps one frame's
+  // tracking; medians and spread on the real chunks as with 1 (README, point core speed).
+  int bundle_adjustment_lag = 2;
 
   template <class V> void Visit(V&& v) {
     v("Mapping.baIterationsFirst", ba_iterations_first, false);
