@@ -27,7 +27,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    // A usage error (CLI11's message names the option) exits 1 like every other input error.
+    std::fprintf(stderr, "voom: error: %s\nRun with --help for more information.\n", e.what());
+    return 1;
   }
   if (!action) return 0;
   try {

@@ -81,7 +81,9 @@ std::vector<StampedFile> ReadFileList(const std::string& path) {
 }
 
 TumSequence TumSequence::Open(const std::string& dir, double max_dt) {
-  if (!fs::is_directory(dir)) throw InputError(dir + ": sequence folder does not exist");
+  if (!fs::is_directory(dir)) {
+    throw InputError(dir + (fs::exists(dir) ? ": is a file, not a sequence folder" : ": sequence folder does not exist"));
+  }
   TumSequence seq;
   seq.dir_ = dir;
   const std::string assoc = (fs::path(dir) / "associations.txt").string();
