@@ -56,13 +56,14 @@ void LocalMapper::InsertKeyFrame(KeyFrame* keyframe) {
     RethrowThreadError();
     if (schedule_ == MapperSchedule::kLockstep) {
       // The previous keyframe's BA result is applied before this keyframe is mapped.
-      apply_requested_ = true;
+      apply_through_ = inserted_;
       queue_cv_.notify_all();
       idle_cv_.wait(lock, [this] { return (queue_.empty() && !busy_) || thread_error_; });
       RethrowThreadError();
       pending_frames_left_ = config_.mapping.bundle_adjustment_lag;
     }
     queue_.push_back(keyframe);
+    ++inserted_;
     abort_ba_ = schedule_ == MapperSchedule::kFree;
   }
   queue_cv_.notify_all();
@@ -78,7 +79,7 @@ void LocalMapper::BeforeFrame() {
   idle_cv_.wait(lock, [this] { return (queue_.empty() && (!busy_ || prepared_)) || thread_error_; });
   RethrowThreadError();
   if (busy_ && --pending_frames_left_ <= 0) {
-    apply_requested_ = true;
+    apply_through_ = inserted_;
     queue_cv_.notify_all();
     idle_cv_.wait(lock, [this] { return !busy_ || thread_error_; });
     RethrowThreadError();
@@ -110,7 +111,7 @@ void LocalMapper::WaitUntilIdle() {
     return;
   }
   std::unique_lock<std::mutex> lock(queue_mutex_);
-  apply_requested_ = true;
+  apply_through_ = inserted_;
   queue_cv_.notify_all();
   idle_cv_.wait(lock, [this] { return (queue_.empty() && !busy_) || thread_error_; });
   RethrowThreadError();
@@ -151,7 +152,7 @@ void LocalMapper::StopThread() {
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
     finish_requested_ = true;
-    apply_requested_ = true;
+    apply_through_ = inserted_;
   }
   queue_cv_.notify_all();
   thread_.join();
@@ -168,7 +169,7 @@ void LocalMapper::Loop() {
       queue_.pop_front();
       busy_ = true;
       prepared_ = false;
-      if (!finish_requested_) apply_requested_ = false;
+      ++popped_;
       abort_ba_ = false;
     }
     std::exception_ptr error;
@@ -186,7 +187,7 @@ void LocalMapper::Loop() {
       pending_ms_ = MillisecondsSince(start);
       if (schedule_ == MapperSchedule::kLockstep) {
         std::unique_lock<std::mutex> lock(queue_mutex_);
-        queue_cv_.wait(lock, [this] { return apply_requested_; });
+        queue_cv_.wait(lock, [this] { return apply_through_ >= popped_; });
       }
       FinishKeyFrame(keyframe);
     } catch (...) {

@@ -14,6 +14,7 @@
 // keyframe. The tracker never sees the map between (1) and (3) change, so the results do not
 // depend on timing.
 #include <atomic>
+#include <cstdint>
 #include <condition_variable>
 #include <deque>
 #include <functional>
@@ -119,13 +120,14 @@ class LocalMapper : public KeyFrameSink {
   std::exception_ptr thread_error_;  // first exception of the mapping thread
   std::atomic<bool> abort_ba_{false};
   // The keyframe between steps (1) and (3) and its BA job (null: BA skipped); frames left
-  // until its result is due; lockstep: step (1) done, step (3) asked for.
+  // until its result is due; lockstep: step (1) done, and step (3) allowed for the keyframes
+  // inserted up to number apply_through_ (popped_: the number of the one being mapped).
   KeyFrame* pending_keyframe_ = nullptr;
   std::unique_ptr<BundleAdjustmentJob> pending_job_;
   double pending_ms_ = 0;  // time spent on steps (1) and (2), for the local_mapping timer
   int pending_frames_left_ = 0;
   bool prepared_ = false;
-  bool apply_requested_ = false;
+  uint64_t inserted_ = 0, popped_ = 0, apply_through_ = 0;
   std::list<MapPoint*> recent_points_;
   size_t num_ba_ = 0;
   std::thread thread_;
