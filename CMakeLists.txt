@@ -15,6 +15,14 @@ option(VOOM_NATIVE "Build with -march=native (not portable, see README)" OFF)
 option(VOOM_BUILD_TESTS "Build the gtest suite" ON)
 # libFuzzer targets in fuzz/ (clang++ only; bench/fuzz.sh builds and runs them).
 option(VOOM_FUZZ "Build the libFuzzer targets (clang++)" OFF)
+# The Python module `voom` (python/, pybind11): built when pybind11 and the Python headers
+# are found (scripts/install-deps.sh installs them). Its shared object links the static
+# modules, so they are compiled position-independent whenever it is on (found or not, so the
+# libraries' build does not depend on what is installed).
+option(VOOM_PYTHON "Build the Python module (pybind11)" ON)
+if(VOOM_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(VOOM_NATIVE)
@@ -72,6 +80,10 @@ file(GLOB VOOM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli
 add_executable(voom ${VOOM_CLI_SOURCES})
 target_include_directories(voom PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(voom PRIVATE voom_system voom_eval voom_synth voom_export voom_viewer CLI11::CLI11)
+
+if(VOOM_PYTHON)
+  add_subdirectory(python)
+endif()
 
 include(cmake/install.cmake)
 

@@ -1,7 +1,8 @@
 # Installation, the exported CMake package and the Debian packages (included from the
 # top-level CMakeLists.txt).
 #
-#   cmake --install build --prefix /opt/voom     # bin/voom, lib/libvoom_*.a, include/voom/, lib/cmake/voom/
+#   cmake --install build --prefix /opt/voom     # bin/voom, lib/libvoom_*.a, include/voom/, lib/cmake/voom/,
+#                                                 # lib/python3/dist-packages/voom/ (python/CMakeLists.txt)
 #   cd build && cpack -G DEB                      # voom_<v>_<arch>.deb and voom-dev_<v>_<arch>.deb
 #
 # A consumer: find_package(voom) then target_link_libraries(app PRIVATE voom::voom) (see
@@ -69,11 +70,17 @@ set(CPACK_DEBIAN_RUNTIME_PACKAGE_SHLIBDEPS ON)
 # Loaded at run time through libglvnd, so dpkg-shlibdeps cannot see them: the Mesa EGL
 # vendor library and drivers `voom render` draws with (surfaceless, no display).
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "libegl-mesa0, libgl1-mesa-dri")
+# The Python module (python/, in /usr/lib/python3/dist-packages/voom): an extension built for
+# one Python minor version, which imports numpy.
+if(VOOM_PYTHON_BUILT)
+  string(APPEND CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS ", ${VOOM_PYTHON_DEB_DEPENDS}")
+endif()
 # First line: the synopsis (no CPACK_PACKAGE_DESCRIPTION_SUMMARY, which CPack would put above
 # both packages' own).
 set(CPACK_DEBIAN_RUNTIME_DESCRIPTION "RGB-D object SLAM (VOOM) with map export
 voom tracks and maps RGB-D sequences with ORB map points and ellipsoid objects, saves the map, \
-exports clouds, OctoMaps and meshes, renders snapshots headless and evaluates trajectories.")
+exports clouds, OctoMaps and meshes, renders snapshots headless and evaluates trajectories. \
+The Python module voom (import voom) gives the same with numpy arrays.")
 set(CPACK_DEBIAN_DEV_PACKAGE_NAME voom-dev)
 set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)
 set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS

@@ -11,6 +11,7 @@ PACKAGES=(
   nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libcereal-dev
   python3 time parallel
+  pybind11-dev python3-dev python3-numpy python3-pytest
 )
 
 missing=()
