@@ -45,9 +45,27 @@ target_include_directories(test_system PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 # The installed package: `cmake --install` into a temporary prefix, then examples/ configured
 # with find_package(voom), built and run on a short synthetic sequence made by the installed
-# binary (tests/install/consumer_test.cmake; ~30 s, most of it compiling the example).
+# binary (tests/install/consumer_test.cmake; ~30 s, most of it compiling the example). With the
+# Python module built, also `import voom` from the installed dist-packages folder.
+set(_install_python_args)
+if(VOOM_PYTHON_BUILT)
+  set(_install_python_args -DVOOM_PYTHON_EXECUTABLE=${VOOM_PYTHON_EXECUTABLE}
+                           -DVOOM_PYTHON_INSTALL_DIR=${VOOM_PYTHON_INSTALL_DIR})
+endif()
 add_test(NAME install.ExampleConsumerBuildsAgainstTheInstalledPackage
   COMMAND ${CMAKE_COMMAND} -DVOOM_BUILD_DIR=${PROJECT_BINARY_DIR} -DVOOM_SOURCE_DIR=${PROJECT_SOURCE_DIR}
           -DWORK_DIR=${PROJECT_BINARY_DIR}/test_tmp/install_consumer -DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}
+          ${_install_python_args}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/install/consumer_test.cmake)
 set_tests_properties(install.ExampleConsumerBuildsAgainstTheInstalledPackage PROPERTIES TIMEOUT 600)
+
+# The Python module (python/): pytest on tests/python/ with the build's package first on
+# PYTHONPATH, the interpreter it was built for and the built binary (synthetic sequences,
+# `voom run` / `voom eval` to compare against). ~20 s.
+if(VOOM_PYTHON_BUILT)
+  add_test(NAME python.pytest
+    COMMAND ${VOOM_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider
+            --basetemp=${PROJECT_BINARY_DIR}/test_tmp/python ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python.pytest PROPERTIES TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${VOOM_PYTHON_BUILD_DIR};PYTHONDONTWRITEBYTECODE=1;VOOM_BINARY=$<TARGET_FILE:voom>;VOOM_DATA_DIR=${VOOM_DATA_DIR_DEFAULT}")
+endif()

@@ -1,8 +1,11 @@
 # ctest: the installed package works for a consumer. Installs the build tree into a temporary
 # prefix, configures examples/run_sequence against it with find_package(voom) (and nothing
 # from the build or source tree), builds it, makes a short synthetic sequence with the
-# installed `voom` binary and runs the example on it.
-# Arguments: VOOM_BUILD_DIR, VOOM_SOURCE_DIR, WORK_DIR, CMAKE_BUILD_TYPE.
+# installed `voom` binary and runs the example on it. With VOOM_PYTHON_EXECUTABLE, also imports
+# the installed Python module from PREFIX/VOOM_PYTHON_INSTALL_DIR (nothing of the build tree on
+# the path) and reads the camera file through it.
+# Arguments: VOOM_BUILD_DIR, VOOM_SOURCE_DIR, WORK_DIR, CMAKE_BUILD_TYPE; optional
+# VOOM_PYTHON_EXECUTABLE, VOOM_PYTHON_INSTALL_DIR.
 cmake_minimum_required(VERSION 3.16)
 
 function(run_step name)
@@ -34,6 +37,29 @@ endif()
 file(GLOB_RECURSE residuals ${PREFIX}/include/*/reprojection_residuals.h)
 if(residuals)
   message(FATAL_ERROR "an implementation header (Ceres) was installed: ${residuals}")
+endif()
+
+if(VOOM_PYTHON_EXECUTABLE)
+  set(site ${PREFIX}/${VOOM_PYTHON_INSTALL_DIR})
+  if(NOT EXISTS ${site}/voom/__init__.py)
+    message(FATAL_ERROR "the install has no Python package in ${site}/voom")
+  endif()
+  file(MAKE_DIRECTORY ${WORK_DIR}/python_cwd)
+  # -s: no user site-packages; the working directory holds nothing importable.
+  execute_process(COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${site} PYTHONDONTWRITEBYTECODE=1
+                          ${VOOM_PYTHON_EXECUTABLE} -s -c
+                          "import voom, sys; s = voom.System(sys.argv[1], objects=False); print(voom.__file__, s.camera['width'])"
+                          ${PREFIX}/share/voom/config/tum1.yaml
+                  WORKING_DIRECTORY ${WORK_DIR}/python_cwd
+                  RESULT_VARIABLE code OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT code EQUAL 0)
+    message(FATAL_ERROR "import voom from the installed package failed (${code}):\n${out}\n${err}")
+  endif()
+  string(FIND "${out}" "${site}/voom/__init__.py" from_prefix)
+  if(from_prefix EQUAL -1 OR NOT out MATCHES " 640")
+    message(FATAL_ERROR "import voom did not load the installed package: ${out}")
+  endif()
+  message(STATUS "import voom (installed): ${out}")
 endif()
 
 # The consumer sees the prefix only: no package registry, no path into this project.
