@@ -84,6 +84,10 @@ const std::set<std::string> kNotVoomCommands = {
     "(cd build && cpack -G DEB)",
     "apt install ./build/voom_0.1.0_amd64.deb ./build/voom-dev_0.1.0_amd64.deb",
     "cmake -S examples/run_sequence -B build-example -DCMAKE_PREFIX_PATH=/opt/voom",
+    // The Python module imported from the build tree (tests/python/, run by ctest with this
+    // PYTHONPATH) and from an installed prefix (tests/install/consumer_test.cmake).
+    "PYTHONPATH=build/python /usr/bin/python3 -c \"import voom\"",
+    "PYTHONPATH=/opt/voom/lib/python3/dist-packages /usr/bin/python3 -c \"import voom\"",
 };
 
 std::vector<std::string> ReadmeVoomCommands() {
