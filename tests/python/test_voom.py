@@ -3,6 +3,7 @@ evaluation gives `voom eval`'s numbers, maps load back as the same arrays, and b
 raises voom's errors with voom's messages."""
 import os
 import re
+import signal
 import threading
 from pathlib import Path
 
@@ -314,4 +315,22 @@ def test_missing_and_malformed_files_raise_errors_naming_them(synthetic, tmp_pat
     with pytest.raises(KeyError, match="stop here"):
         slam.run_sequence(seq, max_frames=10, progress=stop)
     assert len(slam.trajectory()) == 3
+    slam.shutdown()
+
+
+def test_ctrl_c_stops_run_sequence_after_the_current_frame(synthetic):
+    seq = synthetic["seq"]
+    slam = voom.System(seq / "camera.yaml", mapping="sequential", objects=False)
+
+    def interrupt(done, total):
+        if done == 4:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # ctest may start us with it ignored
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            slam.run_sequence(seq, max_frames=20, progress=interrupt)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert 4 <= len(slam.trajectory()) <= 5
     slam.shutdown()
