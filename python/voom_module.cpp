@@ -575,6 +575,24 @@ class PySystem {
   std::mutex mutex_;
 };
 
+// Destroying a System drains local mapping and joins its threads (seconds, in the threaded
+// modes): the GIL is released meanwhile, unless the interpreter is shutting down.
+struct ReleaseGilDelete {
+  void operator()(PySystem* system) const {
+#if PY_VERSION_HEX >= 0x030D0000
+    const bool finalizing = Py_IsFinalizing();
+#else
+    const bool finalizing = _Py_IsFinalizing();
+#endif
+    if (PyGILState_Check() && !finalizing) {
+      py::gil_scoped_release release;
+      delete system;
+    } else {
+      delete system;
+    }
+  }
+};
+
 // The sequence's detections as `voom run` finds them: "auto" = SEQUENCE/detections.json when
 // present; None or "none" = no detections; else a file path.
 std::unique_ptr<DetectionFile> SequenceDetections(const py::object& detections, const std::string& sequence_dir) {
@@ -847,7 +865,7 @@ void Bind(py::module_& m) {
       py::arg("path"), "Reads a map.voom (InputError naming the file when it cannot) as a voom.Map.");
 
   // ------------------------------------------------------------------------------------
-  py::class_<PySystem>(m, "System", R"doc(RGB-D object SLAM (voom::System, include/voom/system.h).
+  py::class_<PySystem, std::unique_ptr<PySystem, ReleaseGilDelete>>(m, "System", R"doc(RGB-D object SLAM (voom::System, include/voom/system.h).
 
     System(config, *, mapping="lockstep", objects=True, objects_mode=None, association=None,
            observation=None, sequence_dir=None, overrides=None)
