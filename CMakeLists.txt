@@ -15,6 +15,14 @@ option(VOOM_NATIVE "Build with -march=native (not portable, see README)" OFF)
 option(VOOM_BUILD_TESTS "Build the gtest suite" ON)
 # libFuzzer targets in fuzz/ (clang++ only; bench/fuzz.sh builds and runs them).
 option(VOOM_FUZZ "Build the libFuzzer targets (clang++)" OFF)
+# The Python module `voom` (python/, pybind11): built when pybind11 and the Python headers
+# are found (scripts/install-deps.sh installs them). Its shared object links the static
+# modules, so they are compiled position-independent whenever it is on (found or not, so the
+# libraries' build does not depend on what is installed).
+option(VOOM_PYTHON "Build the Python module (pybind11)" ON)
+if(VOOM_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
@@ -44,6 +52,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+include(GNUInstallDirs)
 
 # A module is a static library built from src/<name>/*.cpp (or <name>/*.cpp for
 # the top-level export/ and viewer/ folders) with public headers in include/.
@@ -55,7 +64,10 @@ function(voom_module name dir)
     file(WRITE ${_srcs} "namespace voom { void voom_${name}_empty() {} }\n")
   endif()
   add_library(voom_${name} STATIC ${_srcs})
-  target_include_directories(voom_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  # Installed modules find their headers under the install prefix (see Install below).
+  target_include_directories(voom_${name} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_features(voom_${name} PUBLIC cxx_std_17)
   target_link_libraries(voom_${name} PUBLIC ${ARGN})
 endfunction()
 
@@ -68,6 +80,10 @@ voom_module(map src/map voom_features voom_objects voom_io)
 voom_module(tracking src/tracking voom_map Ceres::ceres opencv_calib3d)
 voom_module(mapping src/mapping voom_map voom_tracking Ceres::ceres)
 voom_module(synth src/synth voom_objects voom_io opencv_imgproc)
+# voom::System (include/voom/system.h): owns the threads (prefetch, local mapping); its
+# private headers stay in src/system/.
+voom_module(system src/system voom_mapping voom_io)
+target_include_directories(voom_system PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/system)
 
 voom_module(export export voom_map)
 voom_module(viewer viewer voom_map)
@@ -79,8 +95,13 @@ include(viewer/CMakeLists.txt)
 file(GLOB VOOM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(voom ${VOOM_CLI_SOURCES})
 target_include_directories(voom PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(voom PRIVATE voom_eval voom_synth voom_mapping voom_tracking voom_export voom_viewer
-  CLI11::CLI11)
+target_link_libraries(voom PRIVATE voom_system voom_eval voom_synth voom_export voom_viewer CLI11::CLI11)
+
+if(VOOM_PYTHON)
+  add_subdirectory(python)
+endif()
+
+include(cmake/install.cmake)
 
 if(VOOM_FUZZ)
   include(fuzz/CMakeLists.txt)

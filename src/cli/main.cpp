@@ -27,11 +27,17 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    // A usage error (CLI11's message names the option) exits 1 like every other input error.
+    std::fprintf(stderr, "voom: error: %s\nRun with --help for more information.\n", e.what());
+    return 1;
   }
   if (!action) return 0;
   try {
     return action();
+  } catch (const voom::InternalError& e) {
+    std::fprintf(stderr, "voom: internal error: %s\n", e.what());
+    return 3;
   } catch (const voom::Error& e) {
     std::fprintf(stderr, "voom: error: %s\n", e.what());
     return 1;

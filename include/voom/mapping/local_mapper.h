@@ -1,14 +1,25 @@
 #pragma once
 // ORB-SLAM2-style local mapping (no loop closure): keyframe insertion, recent map point
 // culling, new points by triangulation with covisible keyframes, fusion of duplicates,
-// local bundle adjustment and redundant-keyframe culling. Runs in its own thread, or
-// inline (`sequential`) for deterministic runs. Objects plug in through
-// `extra_ba_keyframes`: keyframes retrieved through the object graph join local BA.
+// local bundle adjustment and redundant-keyframe culling. Runs inline, or in its own thread
+// either in lockstep with tracking (deterministic, equal to inline) or free (as with a live
+// camera). Objects plug in through `extra_ba_keyframes`: keyframes retrieved through the object
+// graph join local BA.
+//
+// In the deterministic schedules a keyframe is mapped in three steps: (1) insertion, point
+// culling, new points, fusion and the copy of the local BA problem, before tracking goes on;
+// (2) the BA solve on that copy, while tracking goes on (the thread) or at once (inline);
+// (3) the BA result written back, the objects' update and keyframe culling, at a fixed point:
+// before tracking the frame Mapping.bundleAdjustmentLag frames later, or before the next
+// keyframe. The tracker never sees the map between (1) and (3) change, so the results do not
+// depend on timing.
 #include <atomic>
+#include <cstdint>
 #include <condition_variable>
 #include <deque>
 #include <functional>
 #include <list>
+#include <memory>
 #include <mutex>
 #include <exception>
 #include <thread>
@@ -22,9 +33,15 @@
 
 namespace voom {
 
+enum class MapperSchedule {
+  kInline,    // in the caller's thread, inside InsertKeyFrame / BeforeFrame
+  kLockstep,  // own thread, joined deterministically (results equal kInline)
+  kFree,      // own thread, never waited for; BA interrupted by new keyframes (ORB-SLAM2)
+};
+
 class LocalMapper : public KeyFrameSink {
  public:
-  LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer, bool sequential);
+  LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer, MapperSchedule schedule);
   ~LocalMapper() override;
 
   void InsertKeyFrame(KeyFrame* keyframe) override;
@@ -32,10 +49,20 @@ class LocalMapper : public KeyFrameSink {
   size_t QueueSize() const override;
   void InterruptBundleAdjustment() override { abort_ba_ = true; }
   void WaitUntilIdle() override;
+  // Blocks until the map is what the tracker's next frame will see, without bringing a pending
+  // BA result forward (lockstep: step (1) of the last keyframe done; free: everything queued
+  // mapped; inline: nothing to wait for). For readers of the map between frames.
+  void WaitUntilMapSettled();
+  // Deterministic schedules: called before tracking each frame. Waits until step (1) of the last
+  // keyframe is done and applies a BA result that is due (see above).
+  void BeforeFrame();
 
   // Processes everything queued and stops the thread. An exception thrown while mapping in the
   // thread is rethrown here, by WaitUntilIdle() and by the next InsertKeyFrame().
   void Finish();
+  // True once the mapping thread has stopped on an error (the one the calls above rethrow),
+  // so a caller can tell that error from its own thread's.
+  bool Failed() const;
 
   // Hook (objects): extra keyframes for the local BA of `keyframe`, called with the map
   // locked. They are optimised with the local window.
@@ -52,7 +79,6 @@ class LocalMapper : public KeyFrameSink {
   void Loop();
   void StopThread();
   void RethrowThreadError() const;  // with queue_mutex_ held
-  void ProcessKeyFrame(KeyFrame* keyframe);
   void InsertIntoMap(KeyFrame* keyframe);
   void CullRecentPoints(KeyFrame* keyframe);
   void CreateNewPoints(KeyFrame* keyframe);
@@ -64,7 +90,16 @@ class LocalMapper : public KeyFrameSink {
   // caller's precision.
   template <typename T>
   bool WithinChi2(const FrameFeatures& f, size_t index, T u, T v, T u_right) const;
-  void LocalBundleAdjustment(KeyFrame* keyframe);
+  // Local BA in three steps: the problem copied from the map (map locked), solved (map
+  // unlocked), written back (map locked).
+  struct BundleAdjustmentJob;
+  std::unique_ptr<BundleAdjustmentJob> CollectBundleAdjustment(KeyFrame* keyframe);
+  void SolveBundleAdjustment(BundleAdjustmentJob& job);
+  void ApplyBundleAdjustment(BundleAdjustmentJob& job);
+  // Step (1), step (2) and step (3) of mapping a keyframe.
+  void PrepareKeyFrame(KeyFrame* keyframe);
+  void FinishKeyFrame(KeyFrame* keyframe);
+  void ApplyPendingInline();
   void CullKeyFrames(KeyFrame* keyframe);
   bool HasQueued() const;
 
@@ -73,7 +108,8 @@ class LocalMapper : public KeyFrameSink {
   ProjectionIntrinsics intrinsics_;
   Map& map_;
   StageTimer& timer_;
-  const bool sequential_;
+  const MapperSchedule schedule_;
+  const bool sequential_;  // schedule_ == kInline
 
   mutable std::mutex queue_mutex_;
   std::condition_variable queue_cv_;
@@ -83,6 +119,15 @@ class LocalMapper : public KeyFrameSink {
   bool finish_requested_ = false;
   std::exception_ptr thread_error_;  // first exception of the mapping thread
   std::atomic<bool> abort_ba_{false};
+  // The keyframe between steps (1) and (3) and its BA job (null: BA skipped); frames left
+  // until its result is due; lockstep: step (1) done, and step (3) allowed for the keyframes
+  // inserted up to number apply_through_ (popped_: the number of the one being mapped).
+  KeyFrame* pending_keyframe_ = nullptr;
+  std::unique_ptr<BundleAdjustmentJob> pending_job_;
+  double pending_ms_ = 0;  // time spent on steps (1) and (2), for the local_mapping timer
+  int pending_frames_left_ = 0;
+  bool prepared_ = false;
+  uint64_t inserted_ = 0, popped_ = 0, apply_through_ = 0;
   std::list<MapPoint*> recent_points_;
   size_t num_ba_ = 0;
   std::thread thread_;
