@@ -53,8 +53,9 @@ voom_test(synth voom_synth opencv_features2d)
 voom_test(export voom_export voom_synth)  # synth: ground-truth surfaces of the synthetic scene
 voom_test(viewer voom_viewer voom_eval)
 # heavy_e2e: the README's synthetic examples (the full 300-frame `voom synth --preset easy`
-# and run, then eval / export / compare / render on them) and the accuracy runs of whole real
-# sequences (feature-count perturbations: six runs; the 150- and 400-frame runs with objects).
+# and run, then eval / export / compare / render on them), the accuracy runs of whole real
+# sequences (feature-count perturbations: six runs; the 150- and 400-frame runs with objects)
+# and the starved-revisit coupling test (its revisit sequence and two runs of it).
 # Only .ci/run's ASan+UBSan stage leaves them out (`ctest -LE heavy_e2e`), after the Release
 # run of scripts/test.sh has passed them: under ASan they were a third of that stage's CPU
 # time (README, "Sanitizers"). What they run stays under ASan there through the other tests:
@@ -65,7 +66,8 @@ voom_test(cli voom_io voom_eval voom_map opencv_imgcodecs opencv_imgproc
   HEAVY ReadmeExamples.SyntheticExamplesRunAsDocumented
         RunEndToEnd.RealChunkIsRobustToFeatureCount
         RunEndToEnd.SecondRealChunkIsRobustToFeatureCount
-        RunEndToEnd.RealSequencesWithObjectsTrackEveryFrame)
+        RunEndToEnd.RealSequencesWithObjectsTrackEveryFrame
+        RevisitCoupling.ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarved)
 voom_test(system voom_system opencv_imgcodecs opencv_imgproc)
 # src/system/system_test_access.h: fault injection into the System's threads.
 target_include_directories(test_system PRIVATE ${PROJECT_SOURCE_DIR}/src)
