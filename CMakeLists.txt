@@ -72,6 +72,11 @@ function(voom_module name dir)
 endfunction()
 
 voom_module(core src/core Eigen3::Eigen opencv_core spdlog::spdlog Threads::Threads)
+if(VOOM_SANITIZE)
+  # The installed static libraries of a sanitizer build need the sanitizer runtime: a consumer
+  # of the package (find_package(voom)) links it through voom::core.
+  target_link_options(voom_core INTERFACE $<INSTALL_INTERFACE:-fsanitize=${VOOM_SANITIZE}>)
+endif()
 voom_module(io src/io voom_core opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json)
 voom_module(eval src/eval voom_io)
 voom_module(objects src/objects voom_io Ceres::ceres)

@@ -19,7 +19,7 @@ jobs="${VOOM_JOBS:-2}"
 [ -d "$seq" ] || { echo "tsan.sh: $seq not found (set VOOM_DATA_DIR)" >&2; exit 1; }
 
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVOOM_SANITIZE=thread \
-  -DVOOM_BUILD_TESTS=OFF >/dev/null
+  -DVOOM_BUILD_TESTS=OFF -DVOOM_PYTHON=OFF >/dev/null
 cmake --build "$build" -j"$jobs" --target voom
 
 reports="$build/tsan-reports"
