@@ -52,6 +52,11 @@ find_package(nlohmann_json REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+# libdeflate (Debian libdeflate-dev, already a dependency of OpenCV's libtiff-dev): inflates the
+# PNG frames of a sequence 2.4x faster than libpng's zlib (src/io/png_decoder.cpp). Debian's
+# 1.14 ships no CMake package.
+find_path(LIBDEFLATE_INCLUDE_DIR libdeflate.h REQUIRED)
+find_library(LIBDEFLATE_LIBRARY deflate REQUIRED)
 include(GNUInstallDirs)
 
 # A module is a static library built from src/<name>/*.cpp (or <name>/*.cpp for
@@ -78,6 +83,9 @@ if(VOOM_SANITIZE)
   target_link_options(voom_core INTERFACE $<INSTALL_INTERFACE:-fsanitize=${VOOM_SANITIZE}>)
 endif()
 voom_module(io src/io voom_core opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json)
+target_include_directories(voom_io PRIVATE ${LIBDEFLATE_INCLUDE_DIR})
+# By name, not path, so that the installed package links the consumer's own -ldeflate.
+target_link_libraries(voom_io PRIVATE deflate)
 voom_module(eval src/eval voom_io)
 voom_module(objects src/objects voom_io Ceres::ceres)
 voom_module(features src/features voom_core opencv_features2d opencv_imgproc)

@@ -84,7 +84,7 @@ The Python module voom (import voom) gives the same with numpy arrays.")
 set(CPACK_DEBIAN_DEV_PACKAGE_NAME voom-dev)
 set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)
 set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS
-  "libeigen3-dev, libopencv-dev, libceres-dev, nlohmann-json3-dev, libspdlog-dev")
+  "libeigen3-dev, libopencv-dev, libceres-dev, nlohmann-json3-dev, libspdlog-dev, libdeflate-dev")
 set(CPACK_DEBIAN_DEV_DESCRIPTION "voom RGB-D object SLAM as a C++ library (static, CMake package)
 voom::System (include/voom/system.h) for programs that embed RGB-D object SLAM: \
 find_package(voom) and link the target voom::voom.")

@@ -8,7 +8,7 @@ set -euo pipefail
 # of libgcc-12-dev); no extra package is needed for them.
 PACKAGES=(
   build-essential cmake pkg-config git ca-certificates
-  libeigen3-dev libopencv-dev libceres-dev
+  libeigen3-dev libopencv-dev libceres-dev libdeflate-dev zlib1g-dev
   libpcl-dev libflann-dev liblz4-dev liboctomap-dev octomap-tools libopen3d-dev
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri libgbm1
   nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev

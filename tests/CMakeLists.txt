@@ -42,7 +42,9 @@ function(voom_test module)
 endfunction()
 
 voom_test(core voom_core opencv_calib3d)
-voom_test(io voom_io)
+# zlib: the PNG decoder test's reference encoder (independent of the libdeflate under test).
+find_package(ZLIB REQUIRED)
+voom_test(io voom_io ZLIB::ZLIB)
 voom_test(eval voom_eval)
 voom_test(objects voom_objects)
 voom_test(features voom_features voom_io)  # io: real TUM frames in the tests

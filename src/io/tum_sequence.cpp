@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "voom/core/error.h"
+#include "voom/io/png_decoder.h"
 #include "voom/io/text_lines.h"
 
 namespace voom {
@@ -134,10 +135,26 @@ namespace {
 // imread as it is, with every failure an InputError naming the file: a missing file, a
 // directory, and a header that OpenCV refuses (e.g. more pixels than its decoding limit)
 // or a corrupt body (cv::Exception inside the decoder).
+// The plain PNGs of RGB-D sequences take the libdeflate path (png_decoder.h: the same pixels);
+// every other file, and any PNG that path declines, goes to OpenCV.
 cv::Mat DecodeImage(const std::string& path, const std::string& what) {
   if (!fs::exists(path)) throw InputError(path + ": " + what + " not found");
   if (fs::is_directory(path)) throw InputError(path + ": is a directory, not a " + what);
   cv::Mat image;
+  {
+    std::ifstream in(path, std::ios::binary);
+    std::vector<std::uint8_t> bytes;
+    if (in && in.seekg(0, std::ios::end)) {
+      const std::streamoff size = in.tellg();
+      // Larger than any plain RGB-D frame: left to OpenCV rather than read twice.
+      if (size > 0 && size <= (std::streamoff(1) << 28) && in.seekg(0, std::ios::beg)) {
+        bytes.resize(static_cast<size_t>(size));
+        if (!in.read(reinterpret_cast<char*>(bytes.data()), size)) bytes.clear();
+      }
+    }
+    image = DecodePngFast(bytes.data(), bytes.size());
+    if (!image.empty()) return image;
+  }
   try {
     image = cv::imread(path, cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
