@@ -105,10 +105,20 @@ voom_module(viewer viewer voom_map)
 include(export/CMakeLists.txt)
 include(viewer/CMakeLists.txt)
 
-file(GLOB VOOM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/*.cpp)
-add_executable(voom ${VOOM_CLI_SOURCES})
+# Two executables (src/cli/commands.h): `voom`, and voom-export for the commands that need
+# PCL / Open3D / OctoMap (export, compare), which `voom` execs from beside itself or from
+# libexec/voom/, so that `voom run` does not load their hundred shared libraries.
+file(RELATIVE_PATH VOOM_LIBEXEC_FROM_BIN /${CMAKE_INSTALL_BINDIR} /${CMAKE_INSTALL_LIBEXECDIR}/voom)
+add_executable(voom-export src/cli/export_main.cpp src/cli/cli_main.cpp src/cli/cmd_export.cpp
+                           src/cli/cmd_compare.cpp)
+target_include_directories(voom-export PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(voom-export PRIVATE voom_export voom_eval voom_io voom_map CLI11::CLI11)
+add_executable(voom src/cli/main.cpp src/cli/cli_main.cpp src/cli/forward.cpp src/cli/cmd_run.cpp
+                    src/cli/cmd_render.cpp src/cli/cmd_eval.cpp src/cli/cmd_synth.cpp)
 target_include_directories(voom PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(voom PRIVATE voom_system voom_eval voom_synth voom_export voom_viewer CLI11::CLI11)
+target_compile_definitions(voom PRIVATE VOOM_LIBEXEC_FROM_BIN="${VOOM_LIBEXEC_FROM_BIN}")
+target_link_libraries(voom PRIVATE voom_system voom_eval voom_synth voom_viewer CLI11::CLI11)
+add_dependencies(voom voom-export)  # building `voom` gives a complete command
 
 if(VOOM_PYTHON)
   add_subdirectory(python)

@@ -31,6 +31,7 @@ install(TARGETS ${_voom_module_targets} voom_library EXPORT voomTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS voom RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
+install(TARGETS voom-export RUNTIME DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/voom COMPONENT runtime)
 
 # Public headers of the installed modules. reprojection_residuals.h is an implementation
 # header of the optimisers (it includes Ceres) and stays out of the installed tree.

@@ -281,16 +281,7 @@ int RunCompare(const CompareArgs& args) {
 
 void AddCompareCommand(CLI::App& app, CommandAction& action) {
   auto args = std::make_shared<CompareArgs>();
-  CLI::App* sub = app.add_subcommand(
-      "compare",
-      "Compare TEST against REF: point clouds / meshes (.ply ascii or binary, .pcd, .obj) or PNG images.\n"
-      "Geometry: accuracy = distances TEST -> REF, completeness = REF -> TEST (mean, median, p90, max),\n"
-      "precision / recall / F-score at each tau (Tanks and Temples), Chamfer = mean of the two means,\n"
-      "Hausdorff = the larger maximum. Meshes are sampled uniformly by area; distances to a cloud go to\n"
-      "its nearest point (FLANN KD-tree, as in PCL), to a mesh to its nearest triangle (Open3D BVH).\n"
-      "Images: per pixel the largest channel difference; they match when at least --min-match of the\n"
-      "pixels differ by at most --pixel-tolerance.\n"
-      "Exit code: 0 = thresholds met (or none given), 2 = a threshold missed, 1 = bad input.");
+  CLI::App* sub = app.add_subcommand("compare", kCompareDescription);
   sub->add_option("REF", args->ref, "reference cloud, mesh or PNG")->required();
   sub->add_option("TEST", args->test, "cloud, mesh or PNG to measure")->required();
   sub->add_option("--tau", args->taus, "comma-separated distance thresholds of precision / recall / F-score, metres")

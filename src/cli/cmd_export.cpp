@@ -122,10 +122,7 @@ void AddExportCommand(CLI::App& app, CommandAction& action) {
   // 10 s with 1 thread and 68 s with one per core (2) on a machine with other jobs
   // running, where OpenMP's spinning threads stall each other. --threads 0 = per core.
   o.threads = 1;
-  CLI::App* sub = app.add_subcommand(
-      "export",
-      "Export a map: sparse.pcd/.ply (map points), dense.pcd/.ply (fused keyframe depth), "
-      "octomap.bt + octomap_color.ot, ellipsoids.ply/.obj/.mtl (objects), tsdf_mesh.ply (Open3D TSDF)");
+  CLI::App* sub = app.add_subcommand("export", kExportDescription);
   sub->add_option("--map", args->map_path,
                   "map file written by `voom run` (OUT/map.voom); may be left out with --sequence and --poses")
       ->check(CLI::ExistingFile);

@@ -76,6 +76,11 @@ run_step("build the example" ${CMAKE_COMMAND} --build ${WORK_DIR}/build -j2)
 
 run_step("voom synth (installed binary)" ${PREFIX}/bin/voom synth --out ${WORK_DIR}/seq --preset easy --frames 20
   --seed 4)
+# `voom export` / `voom compare` run the installed libexec/voom/voom-export (src/cli/commands.h).
+run_step("voom export --help (installed binary)" ${PREFIX}/bin/voom export --help)
+if(NOT STEP_OUTPUT MATCHES "Usage: voom export" OR NOT STEP_OUTPUT MATCHES "--map")
+  message(FATAL_ERROR "the installed voom export printed no export help:\n${STEP_OUTPUT}")
+endif()
 run_step("run the example" ${WORK_DIR}/build/run_sequence ${WORK_DIR}/seq)
 string(REGEX MATCHALL "[0-9.]+ ok [-0-9.]+ [-0-9.]+ [-0-9.]+" tracked_lines "${STEP_OUTPUT}")
 list(LENGTH tracked_lines tracked)
