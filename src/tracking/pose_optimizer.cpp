@@ -158,9 +158,13 @@ PoseOptimizationResult OptimizePose(const Rigid3& initial_cam_from_world,
       }
       active_rows += stereo ? 3 : 2;  // measurement rows (the kernel rows add no information)
     }
-    std::unique_ptr<PoseOnlyBatchCost> batch_cost;
+    std::unique_ptr<ceres::CostFunction> batch_cost;
     if (options.single_residual_block && active_rows > 0) {
-      batch_cost = std::make_unique<PoseOnlyBatchCost>(intrinsics, std::move(items));
+      if (options.normal_equation_rows) {
+        batch_cost = std::make_unique<PoseOnlyNormalCost>(intrinsics, std::move(items));
+      } else {
+        batch_cost = std::make_unique<PoseOnlyBatchCost>(intrinsics, std::move(items));
+      }
       problem.AddResidualBlock(batch_cost.get(), nullptr, pose_block);
     }
 

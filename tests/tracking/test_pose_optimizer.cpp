@@ -429,6 +429,66 @@ TEST(ReprojectionResiduals, BatchCostRobustResidualAndGradient) {
   }
 }
 
+// The 7-row form: at a perturbed pose, the same cost, model gradient J^T r and Gauss-Newton
+// matrix J^T J as the batch it folds (robust and plain, mono and stereo items), both through the
+// Cholesky factor and, for a rank-deficient set, the eigen decomposition.
+TEST(ReprojectionResiduals, NormalCostKeepsTheBatchCostGradientAndGaussNewtonMatrix) {
+  std::mt19937 rng(61);
+  const ProjectionIntrinsics intrinsics = TestIntrinsics();
+  const Rigid3 cam_from_world = TestCamFromWorld();
+  for (const int count : {60, 2}) {  // 2 matches: at most 6 rows of rank < 6
+    SCOPED_TRACE(count);
+    SyntheticMatches matches = MakeMatches(cam_from_world, count, 0.5, 0.3, rng);
+    std::vector<PoseOnlyBatchCost::Item> items;
+    for (size_t i = 0; i < matches.observations.size(); ++i) {
+      const PoseObservation& observation = matches.observations[i];
+      PoseOnlyBatchCost::Item item;
+      item.point_world = observation.point_world;
+      item.observed = Eigen::Vector3d(observation.pixel.x(), observation.pixel.y(), observation.u_right);
+      item.sqrt_info = std::sqrt(observation.inv_sigma2);
+      item.stereo = observation.u_right >= 0.0;
+      item.huber_delta = (i % 3 == 2) ? 0.0 : std::sqrt(item.stereo ? 7.815 : 5.991);
+      items.push_back(item);
+    }
+    const PoseOnlyBatchCost batch(intrinsics, items);
+    const PoseOnlyNormalCost normal(intrinsics, items);
+    ASSERT_EQ(normal.num_residuals(), 7);
+    const Rigid3 at = Perturb(cam_from_world, 0.02, 0.02, rng);
+    double block[7];
+    PoseToBlock(at, block);
+    const double* parameters[1] = {block};
+
+    const int rows = batch.num_residuals();
+    Eigen::VectorXd r(rows);
+    Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor> j(rows, 7);
+    double* batch_jacobians[1] = {j.data()};
+    ASSERT_TRUE(batch.Evaluate(parameters, r.data(), batch_jacobians));
+    const Eigen::MatrixXd jt = j.leftCols<6>();
+    const double cost = r.squaredNorm();
+    const Vector6d gradient = jt.transpose() * r;
+    const Eigen::Matrix<double, 6, 6> gauss_newton = jt.transpose() * jt;
+
+    Eigen::Matrix<double, 7, 1> r7;
+    Eigen::Matrix<double, 7, 7, Eigen::RowMajor> j7;
+    double* normal_jacobians[1] = {j7.data()};
+    ASSERT_TRUE(normal.Evaluate(parameters, r7.data(), normal_jacobians));
+    EXPECT_EQ(j7.col(6).norm(), 0.0);
+    EXPECT_EQ(j7.row(6).norm(), 0.0);
+    const Eigen::Matrix<double, 7, 6> j76 = j7.leftCols<6>();
+    EXPECT_NEAR(r7.squaredNorm(), cost, 1e-10 * cost);
+    EXPECT_LT((j76.transpose() * r7 - gradient).norm(), 1e-9 * gradient.norm());
+    EXPECT_LT((j76.transpose() * j76 - gauss_newton).norm(), 1e-10 * gauss_newton.norm());
+
+    Eigen::Matrix<double, 7, 1> cost_only;
+    ASSERT_TRUE(normal.Evaluate(parameters, cost_only.data(), nullptr));
+    EXPECT_NEAR(cost_only.squaredNorm(), cost, 1e-12 * cost);
+    // A point behind the camera fails the evaluation, as the batch's does.
+    std::vector<PoseOnlyBatchCost::Item> behind = items;
+    behind[0].point_world = at.Inverse() * Eigen::Vector3d(0.0, 0.0, -1.0);
+    EXPECT_FALSE(PoseOnlyNormalCost(intrinsics, behind).Evaluate(parameters, cost_only.data(), nullptr));
+  }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Pose optimisation
 
@@ -582,6 +642,32 @@ TEST(PoseOptimizer, SingleBlockMatchesPerObservationBlocks) {
     EXPECT_NEAR(fast.final_cost, reference.final_cost, 1e-4 * reference.final_cost);
     std::printf("[pose] single block %.3f ms cpu (%d iterations) vs per-observation blocks %.3f ms cpu (%d)\n",
                 fast.cpu_ms, fast.num_iterations, reference.cpu_ms, reference.num_iterations);
+  }
+}
+
+// The 7 folded rows and the full rows: the same Levenberg-Marquardt iterates up to round-off, so
+// the same pose to 1e-9, the same classification and iteration count.
+TEST(PoseOptimizer, NormalEquationRowsMatchTheFullRows) {
+  std::mt19937 rng(62);
+  const Rigid3 true_cam_from_world = TestCamFromWorld();
+  for (int trial = 0; trial < 8; ++trial) {
+    SyntheticMatches matches = MakeMatches(true_cam_from_world, trial < 2 ? 12 : 400, 0.6, 0.2, rng);
+    std::vector<PoseObservation> full_observations = matches.observations;
+    const Rigid3 initial = Perturb(true_cam_from_world, 0.05, 3.0 * M_PI / 180.0, rng);
+    PoseOptimizerOptions full_options;
+    full_options.normal_equation_rows = false;
+    const PoseOptimizationResult folded = OptimizePose(initial, TestIntrinsics(), matches.observations);
+    const PoseOptimizationResult full = OptimizePose(initial, TestIntrinsics(), full_observations, full_options);
+    EXPECT_LT(TranslationError(folded.cam_from_world, full.cam_from_world), 1e-9);
+    EXPECT_LT(RotationErrorDeg(folded.cam_from_world, full.cam_from_world) * M_PI / 180.0, 1e-9);
+    EXPECT_EQ(folded.num_iterations, full.num_iterations);
+    EXPECT_EQ(folded.num_inliers, full.num_inliers);
+    for (size_t i = 0; i < matches.observations.size(); ++i) {
+      EXPECT_EQ(matches.observations[i].outlier, full_observations[i].outlier) << i;
+    }
+    EXPECT_NEAR(folded.final_cost, full.final_cost, 1e-9 * std::max(1.0, full.final_cost));
+    std::printf("[pose] folded rows %.3f ms cpu vs full rows %.3f ms cpu (%d iterations)\n", folded.cpu_ms,
+                full.cpu_ms, full.num_iterations);
   }
 }
 

@@ -14,8 +14,10 @@
 // i.e. the last of 4 rounds is plain least squares). A round whose start, inlier set and kernel
 // equal the previous round's is not re-solved (its result would be identical).
 // Implementation: Ceres LM, DENSE_NORMAL_CHOLESKY, one thread, analytic Jacobians, the pose as a
-// left so(3) x R^3 increment (see reprojection_residuals.h). Cost here: ~0.5 ms CPU for 300
-// matches, ~1.1 ms for 600 (tests/tracking/test_pose_optimizer.cpp, Timing).
+// left so(3) x R^3 increment, all matches in one residual block folded into 7 rows with the same
+// cost, gradient and Gauss-Newton matrix (see reprojection_residuals.h). Cost here: ~0.26 ms CPU
+// for 300 matches, ~0.5 ms for 600 (tests/tracking/test_pose_optimizer.cpp, Timing; 0.5 / 1.1 ms
+// with the full rows).
 #include <vector>
 
 #include <Eigen/Core>
@@ -68,6 +70,10 @@ struct PoseOptimizerOptions {
   // inside (several times faster); false: one block per observation with ceres::HuberLoss (the
   // reference formulation; both reach the same optimum).
   bool single_residual_block = true;
+  // With single_residual_block: the block folded into 7 rows with the same cost, gradient and
+  // Gauss-Newton matrix (PoseOnlyNormalCost; the same iterates up to round-off, ~2x less CPU);
+  // false: the 2-4 rows per observation.
+  bool normal_equation_rows = true;
 
   // Thresholds from the tracking config; the rest keep the ORB-SLAM2 values above.
   static PoseOptimizerOptions FromTracking(const TrackingOptions& tracking) {

@@ -29,7 +29,9 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <ceres/ceres.h>
 
@@ -337,6 +339,15 @@ class PoseOnlyBatchCost final : public ceres::CostFunction {
 
   const std::vector<Item>& items() const { return items_; }
 
+  // One item's rows (RowsOf(item) of them: the measurement rows and, with a kernel, the extra
+  // row) and, when `jacobian_out` is given, their lifted Jacobian (row-major, 7 columns).
+  bool EvaluateItemRows(const Item& item, const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation,
+                        double* residual_out, double* jacobian_out) const {
+    const Eigen::Vector3d point_cam = rotation * item.point_world + translation;
+    return item.stereo ? EvaluateItem<3>(item, point_cam, residual_out, jacobian_out)
+                       : EvaluateItem<2>(item, point_cam, residual_out, jacobian_out);
+  }
+
  private:
   template <int kRows>
   bool EvaluateItem(const Item& item, const Eigen::Vector3d& point_cam, double* residual_out,
@@ -380,6 +391,101 @@ class PoseOnlyBatchCost final : public ceres::CostFunction {
 
   ProjectionIntrinsics intrinsics_;
   std::vector<Item> items_;
+};
+
+// PoseOnlyBatchCost folded into 7 rows that Levenberg-Marquardt cannot tell from the full ones.
+// With the batch's rows r (n of them) and tangent Jacobian J at the current pose,
+//   H = J^T J (6x6) = L L^T (Cholesky),   g = J^T r,   c = |r|^2,
+// the rows are
+//   r' = [L^-1 g ; sqrt(c - |L^-1 g|^2)],   J' = [L^T ; 0]   (7 x 6, lifted to 7 columns),
+// so |r'|^2 = c (the same cost), J'^T r' = g (the same gradient) and J'^T J' = H (the same
+// Gauss-Newton matrix, column norms and so Jacobi scaling and LM damping): LM's step, model
+// decrease and acceptance are those of the full rows, up to round-off. Without a Jacobian only
+// the cost is needed: r' = [sqrt(c), 0, ..., 0]. Why: Ceres spends about 7x the cost evaluation
+// per row on bookkeeping (validating residuals and Jacobians, the manifold's Jacobian product,
+// the dense Jacobian's scaling and normal product); here it handles 7 rows instead of 2-4 per
+// match. A singular H (too few independent rows) takes the eigen decomposition instead of L.
+class PoseOnlyNormalCost final : public ceres::CostFunction {
+ public:
+  static constexpr int kRows = 7;
+
+  PoseOnlyNormalCost(const ProjectionIntrinsics& intrinsics, std::vector<PoseOnlyBatchCost::Item> items)
+      : batch_(intrinsics, std::move(items)) {
+    set_num_residuals(kRows);
+    mutable_parameter_block_sizes()->push_back(7);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* pose = parameters[0];
+    const Eigen::Matrix3d rotation = Eigen::Map<const Eigen::Quaterniond>(pose).toRotationMatrix();
+    const Eigen::Map<const Eigen::Vector3d> translation(pose + 4);
+    double* jacobian = (jacobians != nullptr) ? jacobians[0] : nullptr;
+    Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
+    Vector6d g = Vector6d::Zero();
+    double c = 0.0;
+    double rows[4];
+    Eigen::Matrix<double, 4, 7, Eigen::RowMajor> item_jacobian;
+    for (const PoseOnlyBatchCost::Item& item : batch_.items()) {
+      if (!batch_.EvaluateItemRows(item, rotation, translation, rows, jacobian ? item_jacobian.data() : nullptr)) {
+        return false;
+      }
+      const int k = PoseOnlyBatchCost::RowsOf(item);
+      for (int i = 0; i < k; ++i) c += rows[i] * rows[i];
+      // The kernel's extra row has a zero Jacobian: only the measurement rows enter H and g.
+      if (jacobian != nullptr) {
+        if (item.stereo) {
+          Accumulate<3>(rows, item_jacobian, &h, &g);
+        } else {
+          Accumulate<2>(rows, item_jacobian, &h, &g);
+        }
+      }
+    }
+    Eigen::Map<Eigen::Matrix<double, kRows, 1>> out(residuals);
+    if (jacobian == nullptr) {
+      out.setZero();
+      out(0) = std::sqrt(c);
+      return true;
+    }
+    Eigen::Map<Eigen::Matrix<double, kRows, 7, Eigen::RowMajor>> j_out(jacobian);
+    j_out.setZero();
+    Vector6d r_top;
+    const Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(h);
+    if (llt.info() == Eigen::Success) {
+      const Eigen::Matrix<double, 6, 6> l = llt.matrixL();
+      r_top = llt.matrixL().solve(g);
+      j_out.topLeftCorner<6, 6>() = l.transpose();
+    } else {
+      // H = V diag(lambda) V^T: J' = diag(sqrt lambda) V^T, r' = diag(1 / sqrt lambda) V^T g on the
+      // non-zero eigenvalues (g lies in their span, the range of J^T).
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eigen(h);
+      const Vector6d lambda = eigen.eigenvalues();
+      const double floor = 1e-12 * std::max(lambda.maxCoeff(), 0.0);
+      const Vector6d projected = eigen.eigenvectors().transpose() * g;
+      for (int i = 0; i < 6; ++i) {
+        const bool kept = lambda(i) > floor && lambda(i) > 0.0;
+        const double root = kept ? std::sqrt(lambda(i)) : 0.0;
+        j_out.row(i).head<6>() = root * eigen.eigenvectors().col(i).transpose();
+        r_top(i) = kept ? projected(i) / root : 0.0;
+      }
+    }
+    out.head<6>() = r_top;
+    out(6) = std::sqrt(std::max(0.0, c - r_top.squaredNorm()));
+    return true;
+  }
+
+  const PoseOnlyBatchCost& batch() const { return batch_; }
+
+ private:
+  template <int kMeasurementRows>
+  static void Accumulate(const double* rows, const Eigen::Matrix<double, 4, 7, Eigen::RowMajor>& jacobian,
+                         Eigen::Matrix<double, 6, 6>* h, Vector6d* g) {
+    const Eigen::Map<const Eigen::Matrix<double, kMeasurementRows, 1>> r(rows);
+    const Eigen::Matrix<double, kMeasurementRows, 6> j = jacobian.topLeftCorner<kMeasurementRows, 6>();
+    h->noalias() += j.transpose() * j;
+    g->noalias() += j.transpose() * r;
+  }
+
+  PoseOnlyBatchCost batch_;
 };
 
 }  // namespace voom
