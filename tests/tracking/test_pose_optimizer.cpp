@@ -324,6 +324,23 @@ TEST(ReprojectionResiduals, PointBehindCameraFailsEvaluation) {
                                          Eigen::Vector2d(300.0, 200.0), -1.0, 1.0)));
 }
 
+// Batch items of the observations with the Huber kernel, except every `plain_every`-th (the last
+// of each group), which is plain least squares.
+std::vector<PoseOnlyBatchCost::Item> BatchItems(const std::vector<PoseObservation>& observations, size_t plain_every) {
+  std::vector<PoseOnlyBatchCost::Item> items;
+  for (size_t i = 0; i < observations.size(); ++i) {
+    const PoseObservation& observation = observations[i];
+    PoseOnlyBatchCost::Item item;
+    item.point_world = observation.point_world;
+    item.observed = Eigen::Vector3d(observation.pixel.x(), observation.pixel.y(), observation.u_right);
+    item.sqrt_info = std::sqrt(observation.inv_sigma2);
+    item.stereo = observation.u_right >= 0.0;
+    item.huber_delta = (i % plain_every == plain_every - 1) ? 0.0 : std::sqrt(item.stereo ? 7.815 : 5.991);
+    items.push_back(item);
+  }
+  return items;
+}
+
 // The batched cost: per item the squared norm is the Huber cost rho(chi2), the model gradient
 // J^T r is the exact gradient of 0.5 sum rho (central differences of the cost), and where no
 // kernel is active the Jacobian is the exact one.
@@ -335,17 +352,7 @@ TEST(ReprojectionResiduals, BatchCostRobustResidualAndGradient) {
     intrinsics.disparity_weight = disparity_weight;
     const Rigid3 cam_from_world = TestCamFromWorld();
     SyntheticMatches matches = MakeMatches(cam_from_world, 40, 0.5, 0.5, rng);
-    std::vector<PoseOnlyBatchCost::Item> items;
-    for (size_t i = 0; i < matches.observations.size(); ++i) {
-      const PoseObservation& observation = matches.observations[i];
-      PoseOnlyBatchCost::Item item;
-      item.point_world = observation.point_world;
-      item.observed = Eigen::Vector3d(observation.pixel.x(), observation.pixel.y(), observation.u_right);
-      item.sqrt_info = std::sqrt(observation.inv_sigma2);
-      item.stereo = observation.u_right >= 0.0;
-      item.huber_delta = (i % 4 == 3) ? 0.0 : std::sqrt(item.stereo ? 7.815 : 5.991);  // some plain
-      items.push_back(item);
-    }
+    const std::vector<PoseOnlyBatchCost::Item> items = BatchItems(matches.observations, 4);  // some plain
     const PoseOnlyBatchCost cost(intrinsics, items);
     const int rows = cost.num_residuals();
     const Rigid3 at = Perturb(cam_from_world, 0.01, 0.01, rng);
@@ -439,17 +446,7 @@ TEST(ReprojectionResiduals, NormalCostKeepsTheBatchCostGradientAndGaussNewtonMat
   for (const int count : {60, 2}) {  // 2 matches: at most 6 rows of rank < 6
     SCOPED_TRACE(count);
     SyntheticMatches matches = MakeMatches(cam_from_world, count, 0.5, 0.3, rng);
-    std::vector<PoseOnlyBatchCost::Item> items;
-    for (size_t i = 0; i < matches.observations.size(); ++i) {
-      const PoseObservation& observation = matches.observations[i];
-      PoseOnlyBatchCost::Item item;
-      item.point_world = observation.point_world;
-      item.observed = Eigen::Vector3d(observation.pixel.x(), observation.pixel.y(), observation.u_right);
-      item.sqrt_info = std::sqrt(observation.inv_sigma2);
-      item.stereo = observation.u_right >= 0.0;
-      item.huber_delta = (i % 3 == 2) ? 0.0 : std::sqrt(item.stereo ? 7.815 : 5.991);
-      items.push_back(item);
-    }
+    const std::vector<PoseOnlyBatchCost::Item> items = BatchItems(matches.observations, 3);
     const PoseOnlyBatchCost batch(intrinsics, items);
     const PoseOnlyNormalCost normal(intrinsics, items);
     ASSERT_EQ(normal.num_residuals(), 7);
