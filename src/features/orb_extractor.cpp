@@ -336,6 +336,76 @@ void OrbExtractor::BuildPyramid(const cv::Mat& gray) {
   }
 }
 
+void DetectCellCorners(const cv::Mat& view, int strict, int lenient, std::vector<cv::KeyPoint>* corners) {
+  corners->clear();
+  const int width = view.cols, height = view.rows;
+  if (width < 7 || height < 7) return;
+  lenient = std::min(lenient, strict);
+  // Cells of ~30 px over the detection area: a cell keeps its strict corners, or all its
+  // lenient ones when it has no strict corner (textureless regions still get features).
+  const int num_cols = std::max(1, width / kOrbCellSize), num_rows = std::max(1, height / kOrbCellSize);
+  const int cell_w = (width + num_cols - 1) / num_cols, cell_h = (height + num_rows - 1) / num_rows;
+  auto cell_of = [&](const cv::KeyPoint& c) {
+    // Corner coordinates are relative to the view, detection starts at 3.
+    const int cx = std::min(std::max(static_cast<int>(c.pt.x) - 3, 0) / cell_w, num_cols - 1);
+    const int cy = std::min(std::max(static_cast<int>(c.pt.y) - 3, 0) / cell_h, num_rows - 1);
+    return cy * num_cols + cx;
+  };
+  // OpenCV's FAST score does not depend on the threshold (a pixel is a corner at t iff
+  // score >= t), and a corner with score >= t is a local maximum among the corners at t iff it
+  // is one among the corners at a lower threshold (weaker neighbours never suppress it). So the
+  // strict pass over the whole view gives exactly the strict corners a lenient pass would keep,
+  // at 0.9 instead of 2.4 ms per frame (its quick test rejects more pixels), and the lenient
+  // pass runs only where a cell has no strict corner: on each row's runs of such cells plus the
+  // one-pixel ring whose scores its non-maximum suppression reads, clipped to the view's
+  // detection area (outside which a whole-view pass scores nothing either). 1.95 instead of
+  // 2.4 ms per frame in all; the same corners (tests/features, CellCornersEqualOneLenientPass).
+  cv::FAST(view, *corners, strict, true);
+  std::vector<char> has_strict(num_cols * num_rows, 0);
+  for (const cv::KeyPoint& c : *corners) has_strict[cell_of(c)] = 1;
+  if (lenient == strict) return;
+  std::vector<cv::KeyPoint> cell_corners;
+  bool added = false;
+  for (int cy = 0; cy < num_rows; ++cy) {
+    // Each run of neighbouring cells without a strict corner in one pass (fewer ring pixels
+    // scored twice).
+    for (int run_begin = 0; run_begin < num_cols;) {
+      if (has_strict[cy * num_cols + run_begin]) {
+        ++run_begin;
+        continue;
+      }
+      int run_end = run_begin + 1;
+      while (run_end < num_cols && !has_strict[cy * num_cols + run_end]) ++run_end;
+      // The run's detection pixels (cell_of's inverse, the last row and column to the end).
+      const int x0 = 3 + run_begin * cell_w;
+      const int x1 = run_end == num_cols ? width - 3 : std::min(width - 3, 3 + run_end * cell_w);
+      const int y0 = 3 + cy * cell_h, y1 = cy == num_rows - 1 ? height - 3 : std::min(height - 3, y0 + cell_h);
+      if (x0 < x1 && y0 < y1) {
+        const int dx0 = std::max(3, x0 - 1), dx1 = std::min(width - 3, x1 + 1);
+        const int dy0 = std::max(3, y0 - 1), dy1 = std::min(height - 3, y1 + 1);
+        const cv::Rect sub(dx0 - 3, dy0 - 3, dx1 - dx0 + 6, dy1 - dy0 + 6);
+        cv::FAST(view(sub), cell_corners, lenient, true);
+        for (cv::KeyPoint c : cell_corners) {
+          c.pt.x += static_cast<float>(sub.x);
+          c.pt.y += static_cast<float>(sub.y);
+          const int cell = cell_of(c);
+          if (cell / num_cols == cy && !has_strict[cell] && cell % num_cols >= run_begin && cell % num_cols < run_end) {
+            corners->push_back(c);
+            added = true;
+          }
+        }
+      }
+      run_begin = run_end;
+    }
+  }
+  // FAST's own order (rows, then columns), as one whole-view pass would list them.
+  if (added) {
+    std::sort(corners->begin(), corners->end(), [](const cv::KeyPoint& a, const cv::KeyPoint& b) {
+      return a.pt.y < b.pt.y || (a.pt.y == b.pt.y && a.pt.x < b.pt.x);
+    });
+  }
+}
+
 void OrbExtractor::DetectLevel(int level, std::vector<cv::KeyPoint>* corners) {
   corners->clear();
   const cv::Mat& image = pyramid_[level];
@@ -344,37 +414,13 @@ void OrbExtractor::DetectLevel(int level, std::vector<cv::KeyPoint>* corners) {
   constexpr int kBorder = kOrbEdgeThreshold - 3;
   const int width = image.cols - 2 * kBorder, height = image.rows - 2 * kBorder;
   if (width < 7 || height < 7) return;
-  const int strict = options_.initial_fast_threshold;
-  const int lenient = std::min(options_.min_fast_threshold, strict);
-  // One FAST pass with the lenient threshold gives both answers ORB-SLAM2 gets from two
-  // passes per cell: OpenCV's FAST score does not depend on the threshold (a pixel is a
-  // corner at t iff score >= t) and a corner with score >= t is a local maximum among
-  // the corners at t iff it is one among the corners at the lower threshold (weaker
-  // neighbours never suppress it). Measured 1.6 ms instead of 2.5 ms per frame.
-  cv::FAST(image(cv::Rect(kBorder, kBorder, width, height)), cell_corners_, lenient, true);
-
-  // Cells of ~30 px over the detection area: a cell keeps its strict corners, or all its
-  // lenient ones when it has no strict corner (textureless regions still get features).
-  const int num_cols = std::max(1, width / kOrbCellSize), num_rows = std::max(1, height / kOrbCellSize);
-  const int cell_w = (width + num_cols - 1) / num_cols, cell_h = (height + num_rows - 1) / num_rows;
-  std::vector<char>& has_strict = cell_has_strict_;
-  has_strict.assign(num_cols * num_rows, 0);
-  auto cell_of = [&](const cv::KeyPoint& c) {
-    // Corner coordinates are relative to the FAST view, detection starts at 3.
-    const int cx = std::min(std::max(static_cast<int>(c.pt.x) - 3, 0) / cell_w, num_cols - 1);
-    const int cy = std::min(std::max(static_cast<int>(c.pt.y) - 3, 0) / cell_h, num_rows - 1);
-    return cy * num_cols + cx;
-  };
-  for (const cv::KeyPoint& c : cell_corners_) {
-    if (c.response >= strict) has_strict[cell_of(c)] = 1;
-  }
+  DetectCellCorners(image(cv::Rect(kBorder, kBorder, width, height)), options_.initial_fast_threshold,
+                    options_.min_fast_threshold, &cell_corners_);
   corners->reserve(cell_corners_.size());
   for (cv::KeyPoint c : cell_corners_) {
-    if (c.response >= strict || !has_strict[cell_of(c)]) {
-      c.pt.x += kBorder;
-      c.pt.y += kBorder;
-      corners->push_back(c);
-    }
+    c.pt.x += kBorder;
+    c.pt.y += kBorder;
+    corners->push_back(c);
   }
 }
 

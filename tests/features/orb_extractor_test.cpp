@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numeric>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <opencv2/features2d.hpp>
@@ -152,6 +153,84 @@ TEST(OrbExtractor, SyntheticImageIsWellDistributed) {
   std::vector<Descriptor> desc;
   extractor.Extract(gray, &kps, &desc);
   ExpectWellDistributed(extractor, gray, kps, desc);
+}
+
+// The reference DetectCellCorners must equal: one whole-view FAST pass at the lenient
+// threshold, a cell keeping its corners at the strict threshold or, without any, all of them.
+std::vector<cv::KeyPoint> OnePassCellCorners(const cv::Mat& view, int strict, int lenient) {
+  std::vector<cv::KeyPoint> all, kept;
+  cv::FAST(view, all, std::min(lenient, strict), true);
+  const int num_cols = std::max(1, view.cols / kOrbCellSize), num_rows = std::max(1, view.rows / kOrbCellSize);
+  const int cell_w = (view.cols + num_cols - 1) / num_cols, cell_h = (view.rows + num_rows - 1) / num_rows;
+  auto cell_of = [&](const cv::KeyPoint& c) {
+    const int cx = std::min(std::max(static_cast<int>(c.pt.x) - 3, 0) / cell_w, num_cols - 1);
+    const int cy = std::min(std::max(static_cast<int>(c.pt.y) - 3, 0) / cell_h, num_rows - 1);
+    return cy * num_cols + cx;
+  };
+  std::vector<char> has_strict(num_cols * num_rows, 0);
+  for (const cv::KeyPoint& c : all) {
+    if (c.response >= strict) has_strict[cell_of(c)] = 1;
+  }
+  for (const cv::KeyPoint& c : all) {
+    if (c.response >= strict || !has_strict[cell_of(c)]) kept.push_back(c);
+  }
+  return kept;
+}
+
+void ExpectSameCorners(const std::vector<cv::KeyPoint>& a, const std::vector<cv::KeyPoint>& b, const std::string& what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  for (size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].pt, b[i].pt) << what << " corner " << i;
+    ASSERT_EQ(a[i].response, b[i].response) << what << " corner " << i;
+    ASSERT_EQ(a[i].size, b[i].size) << what << " corner " << i;
+    ASSERT_EQ(a[i].angle, b[i].angle) << what << " corner " << i;
+    ASSERT_EQ(a[i].octave, b[i].octave) << what << " corner " << i;
+  }
+}
+
+TEST(OrbExtractor, CellCornersEqualOneLenientPass) {
+  std::vector<cv::KeyPoint> corners;
+  int lenient_cells_seen = 0;
+  auto check = [&](const cv::Mat& view, int strict, int lenient, const std::string& what) {
+    DetectCellCorners(view, strict, lenient, &corners);
+    const std::vector<cv::KeyPoint> reference = OnePassCellCorners(view, strict, lenient);
+    ExpectSameCorners(corners, reference, what);
+    lenient_cells_seen += static_cast<int>(std::count_if(
+        reference.begin(), reference.end(), [&](const cv::KeyPoint& c) { return c.response < strict; }));
+  };
+  // Synthetic: texture on part of the image only (empty cells next to textured ones), low
+  // contrast (mostly lenient corners), odd sizes, views smaller than a cell.
+  cv::RNG rng(5);
+  for (int trial = 0; trial < 12; ++trial) {
+    const cv::Size size(40 + rng.uniform(0, 300), 40 + rng.uniform(0, 250));
+    cv::Mat image(size, CV_8UC1, cv::Scalar(128));
+    cv::Mat noise(size, CV_8UC1);
+    rng.fill(noise, cv::RNG::UNIFORM, 0, trial % 3 == 0 ? 24 : 120);
+    const cv::Rect textured(0, 0, size.width * (1 + trial % 3) / 3, size.height);
+    noise(textured).copyTo(image(textured));
+    cv::GaussianBlur(image, image, cv::Size(3, 3), 0.8);
+    check(image, 20, 7, "synthetic " + std::to_string(trial));
+    check(image, 20, 20, "synthetic equal thresholds " + std::to_string(trial));
+    check(image, 12, 30, "synthetic lenient above strict " + std::to_string(trial));
+  }
+  check(cv::Mat(6, 30, CV_8UC1, cv::Scalar(3)), 20, 7, "too small");
+  // Every level of real frames, as the extractor sees them.
+  const std::string sequence = test::DataPath("tum_fr1_rpy_0_150");
+  if (!sequence.empty()) {
+    OrbExtractor extractor{OrbOptions()};
+    std::vector<cv::KeyPoint> kps;
+    std::vector<Descriptor> desc;
+    for (size_t frame : {0, 50, 100, 149}) {
+      extractor.Extract(test::RealGray(frame), &kps, &desc);
+      for (size_t level = 0; level < extractor.pyramid().size(); ++level) {
+        const cv::Mat& image = extractor.pyramid()[level];
+        constexpr int kBorder = kOrbEdgeThreshold - 3;
+        const cv::Mat view = image(cv::Rect(kBorder, kBorder, image.cols - 2 * kBorder, image.rows - 2 * kBorder));
+        check(view, 20, 7, "frame " + std::to_string(frame) + " level " + std::to_string(level));
+      }
+    }
+  }
+  EXPECT_GT(lenient_cells_seen, 100);  // the lenient path is exercised
 }
 
 TEST(OrbExtractor, RealImagesAreWellDistributedAndFast) {

@@ -54,6 +54,12 @@ std::vector<int> FeaturesPerLevel(int total, int num_levels, double scale_factor
 std::vector<int> DistributeQuadtree(const std::vector<cv::KeyPoint>& corners, const cv::Rect2f& region,
                                     int quota);
 
+// FAST corners (9-of-16, non-maximum suppressed) of `view`, detected 3 px inside it, kept per
+// ~kOrbCellSize cell as ORB-SLAM2 keeps them: a cell's corners at `strict`, or its corners at
+// `lenient` when it has none at `strict`. Exactly the corners of one whole-view cv::FAST pass at
+// `lenient` filtered that way, in that pass's order (rows, then columns); view coordinates.
+void DetectCellCorners(const cv::Mat& view, int strict, int lenient, std::vector<cv::KeyPoint>* corners);
+
 class OrbExtractor {
  public:
   // Throws ConfigError when the options are unusable (no features, < 1 level, scale <= 1,
@@ -96,7 +102,6 @@ class OrbExtractor {
   std::vector<cv::Mat> pyramid_;
   std::vector<cv::Mat> blurred_;
   std::vector<cv::KeyPoint> corners_, cell_corners_;
-  std::vector<char> cell_has_strict_;
   std::vector<int> order_;
   Timing timing_;
 };
