@@ -163,7 +163,13 @@ cv::Mat DecodePngFast(const std::uint8_t* data, std::size_t size) {
 
   const std::uint8_t* stream = idat_chunks > 1 ? joined.data() : single_idat;
   const std::size_t stream_size = idat_chunks > 1 ? joined.size() : single_idat_size;
-  thread_local std::vector<std::uint8_t> raw;
+  // Deflate expands at most 1032:1; a header claiming more than the stream can hold is declined
+  // before anything that size is allocated.
+  if (expected / 1032 > stream_size + 64) return {};
+  // Frame-sized buffers are kept per thread; a larger image gets its own.
+  thread_local std::vector<std::uint8_t> frame_buffer;
+  std::vector<std::uint8_t> large_buffer;
+  std::vector<std::uint8_t>& raw = expected <= (std::size_t(1) << 24) ? frame_buffer : large_buffer;
   raw.resize(expected);
   std::size_t in_used = 0, out_size = 0;
   const libdeflate_result status = libdeflate_zlib_decompress_ex(ThreadDecompressor(), stream, stream_size,

@@ -286,6 +286,20 @@ TEST(PngDecoder, DeclinesWhatItDoesNotHandle) {
   wide[18] = 0;
   wide[19] = 0;  // width 65536; the CRC is now wrong as well, either way declined
   EXPECT_TRUE(FastDecode(wide).empty());
+  // A header claiming far more pixels than its few compressed bytes can hold (16384 x 4096 RGB):
+  // declined (before allocating 200 MB), whatever OpenCV then makes of it.
+  Bytes claims_large;
+  {
+    Bytes header;
+    PutBigEndian32(&header, 16384);
+    PutBigEndian32(&header, 4096);
+    for (std::uint8_t b : {8, 2, 0, 0, 0}) header.push_back(b);
+    claims_large = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    PutChunk(&claims_large, "IHDR", header);
+    PutChunk(&claims_large, "IDAT", Bytes{0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01});
+    PutChunk(&claims_large, "IEND", {});
+  }
+  EXPECT_TRUE(FastDecode(claims_large).empty());
 }
 
 TEST(PngDecoder, ReadImagesUseItAndKeepOpenCvsErrors) {
