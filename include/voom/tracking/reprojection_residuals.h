@@ -401,10 +401,11 @@ class PoseOnlyBatchCost final : public ceres::CostFunction {
 // so |r'|^2 = c (the same cost), J'^T r' = g (the same gradient) and J'^T J' = H (the same
 // Gauss-Newton matrix, column norms and so Jacobi scaling and LM damping): LM's step, model
 // decrease and acceptance are those of the full rows, up to round-off. Without a Jacobian only
-// the cost is needed: r' = [sqrt(c), 0, ..., 0]. Why: Ceres spends about 7x the cost evaluation
-// per row on bookkeeping (validating residuals and Jacobians, the manifold's Jacobian product,
-// the dense Jacobian's scaling and normal product); here it handles 7 rows instead of 2-4 per
-// match. A singular H (too few independent rows) takes the eigen decomposition instead of L.
+// the cost is needed: r' = [sqrt(c), 0, ..., 0]. Why: Ceres spent about 3x the cost evaluation
+// per row on bookkeeping (perf of the tracking thread on tum_fr1_rpy_0_150: validating residuals
+// and Jacobians, the manifold's Jacobian product, the dense Jacobian's scaling and normal
+// product); here it handles 7 rows instead of 2-4 per match. A singular H (too few independent
+// rows) takes the eigen decomposition instead of L.
 class PoseOnlyNormalCost final : public ceres::CostFunction {
  public:
   static constexpr int kRows = 7;
