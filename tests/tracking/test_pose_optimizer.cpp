@@ -443,10 +443,13 @@ TEST(ReprojectionResiduals, NormalCostKeepsTheBatchCostGradientAndGaussNewtonMat
   std::mt19937 rng(61);
   const ProjectionIntrinsics intrinsics = TestIntrinsics();
   const Rigid3 cam_from_world = TestCamFromWorld();
-  for (const int count : {60, 2}) {  // 2 matches: at most 6 rows of rank < 6
+  for (const int count : {60, 2, 3}) {  // 2 matches made mono below: 4 rows, H of rank 4
     SCOPED_TRACE(count);
     SyntheticMatches matches = MakeMatches(cam_from_world, count, 0.5, 0.3, rng);
-    const std::vector<PoseOnlyBatchCost::Item> items = BatchItems(matches.observations, 3);
+    std::vector<PoseOnlyBatchCost::Item> items = BatchItems(matches.observations, 3);
+    if (count == 2) {
+      for (PoseOnlyBatchCost::Item& item : items) item.stereo = false;  // 4 rows: H of rank 4
+    }
     const PoseOnlyBatchCost batch(intrinsics, items);
     const PoseOnlyNormalCost normal(intrinsics, items);
     ASSERT_EQ(normal.num_residuals(), 7);

@@ -451,7 +451,10 @@ class PoseOnlyNormalCost final : public ceres::CostFunction {
     j_out.setZero();
     Vector6d r_top;
     const Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(h);
-    if (llt.info() == Eigen::Success) {
+    // A rank-deficient H can factor with tiny positive pivots (round-off); |L^-1 g| is then
+    // meaningless, so such an H takes the eigen decomposition too.
+    const Vector6d pivots = Eigen::Matrix<double, 6, 6>(llt.matrixL()).diagonal();
+    if (llt.info() == Eigen::Success && pivots.minCoeff() > 1e-6 * pivots.maxCoeff()) {
       const Eigen::Matrix<double, 6, 6> l = llt.matrixL();
       r_top = llt.matrixL().solve(g);
       j_out.topLeftCorner<6, 6>() = l.transpose();
