@@ -77,17 +77,6 @@ Eigen::Vector3d FrameFeatures::UnprojectKeypoint(size_t i, const PinholeCamera& 
   return camera.Unproject(Eigen::Vector2d(p.x, p.y), depth[i]);
 }
 
-KeypointData FrameFeatures::ToKeypointData(size_t i) const {
-  KeypointData k;
-  k.u = keypoints_undistorted[i].pt.x;
-  k.v = keypoints_undistorted[i].pt.y;
-  k.octave = keypoints_undistorted[i].octave;
-  k.angle = keypoints_undistorted[i].angle;
-  k.depth = depth[i] > 0 ? depth[i] : -1.0f;
-  k.u_right = depth[i] > 0 ? u_right[i] : -1.0f;
-  return k;
-}
-
 std::vector<cv::Point2f> UndistortPoints(const std::vector<cv::Point2f>& distorted, const PinholeCamera& camera) {
   std::vector<cv::Point2f> out(distorted.size());
   if (!camera.HasDistortion()) {

@@ -9,6 +9,18 @@ namespace voom {
 
 int DescriptorDistance(const Descriptor& a, const Descriptor& b) { return HammingDistance(a, b); }
 
+KeypointData ToKeypointData(const FrameFeatures& features, size_t i) {
+  const cv::KeyPoint& kp = features.keypoints_undistorted[i];
+  KeypointData k;
+  k.u = kp.pt.x;
+  k.v = kp.pt.y;
+  k.octave = kp.octave;
+  k.angle = kp.angle;
+  k.depth = features.depth[i] > 0 ? features.depth[i] : -1.0f;
+  k.u_right = features.depth[i] > 0 ? features.u_right[i] : -1.0f;
+  return k;
+}
+
 // ---------------------------------------------------------------------------- MapPoint
 
 MapPoint::MapPoint(int64_t id_in, const Eigen::Vector3d& position_world, KeyFrame* reference, int64_t frame)
@@ -401,7 +413,7 @@ MapData Map::ToData() const {
     k.keypoints.reserve(kf->features.size());
     k.keypoint_point_ids.reserve(kf->features.size());
     for (size_t i = 0; i < kf->features.size(); ++i) {
-      k.keypoints.push_back(kf->features.ToKeypointData(i));
+      k.keypoints.push_back(ToKeypointData(kf->features, i));
       MapPoint* p = kf->points[i];
       k.keypoint_point_ids.push_back(p && !p->bad ? p->id : -1);
     }

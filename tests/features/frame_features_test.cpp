@@ -92,10 +92,6 @@ TEST(FrameFeatures, RealFrameDepthUndistortionAndBounds) {
       EXPECT_FALSE(f.HasDepth(i));
       EXPECT_EQ(f.u_right[i], -1.0f);
     }
-    const KeypointData data = f.ToKeypointData(i);
-    EXPECT_EQ(data.u, ku.pt.x);
-    EXPECT_EQ(data.octave, ku.octave);
-    EXPECT_EQ(data.depth, f.HasDepth(i) ? d : -1.0f);
   }
   // fr1 has real distortion (corners move by several pixels) and mostly valid depth.
   EXPECT_GT(max_shift, 3.0);

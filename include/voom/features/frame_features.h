@@ -10,9 +10,9 @@
 
 #include "voom/core/camera.h"
 #include "voom/core/config.h"
+#include "voom/core/descriptor.h"
 #include "voom/core/rigid3.h"
 #include "voom/features/orb_extractor.h"
-#include "voom/map/map_data.h"
 
 namespace voom {
 
@@ -81,8 +81,6 @@ struct FrameFeatures {
 
   // Camera-frame point of keypoint i from its depth (needs HasDepth(i)).
   Eigen::Vector3d UnprojectKeypoint(size_t i, const PinholeCamera& camera) const;
-  // Plain-data picture of keypoint i for the map file.
-  KeypointData ToKeypointData(size_t i) const;
 };
 
 // Undistorts many pixels with the camera's distortion model (same result as

@@ -9,7 +9,7 @@
 #include <opencv2/core/types.hpp>
 
 #include "voom/core/config.h"
-#include "voom/map/map_data.h"  // voom::Descriptor
+#include "voom/core/descriptor.h"
 
 namespace voom {
 

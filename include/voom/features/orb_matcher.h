@@ -19,9 +19,9 @@
 
 #include "voom/core/camera.h"
 #include "voom/core/config.h"
+#include "voom/core/descriptor.h"
 #include "voom/core/rigid3.h"
 #include "voom/features/frame_features.h"
-#include "voom/map/map_data.h"
 
 namespace voom {
 

@@ -191,4 +191,7 @@ class Map {
 // Hamming distance of two 256-bit descriptors.
 int DescriptorDistance(const Descriptor& a, const Descriptor& b);
 
+// Plain-data picture of keypoint i for the map file.
+KeypointData ToKeypointData(const FrameFeatures& features, size_t i);
+
 }  // namespace voom

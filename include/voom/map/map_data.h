@@ -10,11 +10,11 @@
 #include <Eigen/Geometry>
 
 #include "voom/core/camera.h"
+#include "voom/core/descriptor.h"
+#include "voom/core/object_data.h"
 #include "voom/core/rigid3.h"
 
 namespace voom {
-
-using Descriptor = std::array<uint8_t, 32>;  // 256-bit rotated BRIEF
 
 struct KeypointData {
   float u = 0, v = 0;       // undistorted pixel
@@ -55,25 +55,6 @@ struct MapPointData {
 struct CovisibilityEdgeData {
   int64_t keyframe_a = -1, keyframe_b = -1;
   int32_t weight = 0;  // shared map points (or shared objects for the object graph)
-};
-
-struct ObjectObservationData {
-  int64_t keyframe_id = -1;
-  int32_t category = 0;
-  double score = 0;
-  std::array<double, 5> ellipse{};  // cx, cy, semi-axis a, semi-axis b, theta (rad)
-  std::array<double, 4> box{};      // x1, y1, x2, y2
-};
-
-struct ObjectData {
-  int64_t id = -1;
-  int32_t category = 0;                       // majority vote of the observations
-  Eigen::Vector3d center = Eigen::Vector3d::Zero();
-  Eigen::Vector3d axes = Eigen::Vector3d::Ones();           // semi-axes, metres
-  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();  // world_from_object
-  double score = 0;
-  std::vector<ObjectObservationData> observations;
-  std::vector<int64_t> map_point_ids;
 };
 
 struct MapData {

@@ -28,7 +28,7 @@
 #include "voom/core/config.h"
 #include "voom/core/rigid3.h"
 #include "voom/io/object_file.h"
-#include "voom/map/map_data.h"
+#include "voom/core/object_data.h"
 #include "voom/objects/association.h"
 #include "voom/objects/detection_filter.h"
 #include "voom/objects/ellipse.h"
