@@ -84,6 +84,11 @@ voom_module(features src/features voom_core opencv_features2d opencv_imgproc)
 voom_module(map src/map voom_features voom_objects voom_io)
 voom_module(tracking src/tracking voom_map Ceres::ceres opencv_calib3d)
 voom_module(mapping src/mapping voom_map voom_tracking Ceres::ceres)
+# Private headers of a module stay in src/<module>/ and are included as "<module>/x.h":
+# the optimisers' Ceres residuals (src/tracking/reprojection_residuals.h) are shared by
+# tracking's pose optimiser and mapping's local BA.
+target_include_directories(voom_tracking PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_include_directories(voom_mapping PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 voom_module(synth src/synth voom_objects voom_io opencv_imgproc)
 # voom::System (include/voom/system.h): owns the threads (prefetch, local mapping); its
 # private headers stay in src/system/.

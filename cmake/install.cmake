@@ -32,12 +32,12 @@ install(TARGETS ${_voom_module_targets} voom_library EXPORT voomTargets
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS voom RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 
-# Public headers of the installed modules. reprojection_residuals.h is an implementation
-# header of the optimisers (it includes Ceres) and stays out of the installed tree.
+# Public headers of the installed modules (implementation headers, such as the optimisers'
+# Ceres residuals, live in src/ and are not installed).
 install(FILES include/voom/system.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/voom COMPONENT dev)
 foreach(module IN ITEMS core io features objects map tracking mapping eval)
   install(DIRECTORY include/voom/${module} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/voom COMPONENT dev
-    FILES_MATCHING PATTERN "*.h" PATTERN "reprojection_residuals.h" EXCLUDE)
+    FILES_MATCHING PATTERN "*.h")
 endforeach()
 
 # Camera files (TUM fr1/2/3, synthetic) for `voom run --config`.

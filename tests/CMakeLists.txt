@@ -48,6 +48,8 @@ voom_test(objects voom_objects)
 voom_test(features voom_features voom_io)  # io: real TUM frames in the tests
 voom_test(map voom_map)
 voom_test(tracking voom_tracking)
+# src/tracking/reprojection_residuals.h: the residuals' Jacobians are checked numerically.
+target_include_directories(test_tracking PRIVATE ${PROJECT_SOURCE_DIR}/src)
 voom_test(mapping voom_mapping)
 voom_test(synth voom_synth opencv_features2d)
 voom_test(export voom_export voom_synth)  # synth: ground-truth surfaces of the synthetic scene

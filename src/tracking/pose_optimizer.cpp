@@ -9,7 +9,7 @@
 #include <ceres/ceres.h>
 
 #include "voom/core/timing.h"
-#include "voom/tracking/reprojection_residuals.h"
+#include "tracking/reprojection_residuals.h"
 
 namespace voom {
 namespace {

@@ -14,7 +14,7 @@
 #include "support/test_support.h"
 #include "voom/core/timing.h"
 #include "voom/tracking/pose_optimizer.h"
-#include "voom/tracking/reprojection_residuals.h"
+#include "tracking/reprojection_residuals.h"
 
 namespace voom {
 namespace {

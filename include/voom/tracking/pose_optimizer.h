@@ -14,7 +14,7 @@
 // i.e. the last of 4 rounds is plain least squares). A round whose start, inlier set and kernel
 // equal the previous round's is not re-solved (its result would be identical).
 // Implementation: Ceres LM, DENSE_NORMAL_CHOLESKY, one thread, analytic Jacobians, the pose as a
-// left so(3) x R^3 increment (see reprojection_residuals.h). Cost here: ~0.5 ms CPU for 300
+// left so(3) x R^3 increment (see src/tracking/reprojection_residuals.h). Cost here: ~0.5 ms CPU for 300
 // matches, ~1.1 ms for 600 (tests/tracking/test_pose_optimizer.cpp, Timing).
 #include <vector>
 

@@ -1,7 +1,9 @@
 #pragma once
 // Ceres pieces shared by the pose-only optimiser and local bundle adjustment:
 // the pose manifold and the mono / stereo reprojection residuals with analytic Jacobians.
-// Optimisation files only (this header pulls in Ceres); callers use pose_optimizer.h / local_ba.h.
+// A private header of the optimisation files (it pulls in Ceres): src/tracking/pose_optimizer.cpp,
+// src/mapping/local_ba.cpp and their tests include it as "tracking/reprojection_residuals.h";
+// callers use pose_optimizer.h / local_ba.h.
 //
 // Pose block: 7 doubles [qx, qy, qz, qw, tx, ty, tz] holding cam_from_world (Eigen quaternion order).
 // Tangent: xi = [omega; rho] in R^6, applied on the left exactly as Rigid3::Exp(xi) * cam_from_world:
