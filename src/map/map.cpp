@@ -23,17 +23,17 @@ KeypointData ToKeypointData(const FrameFeatures& features, size_t i) {
 
 // ---------------------------------------------------------------------------- MapPoint
 
-MapPoint::MapPoint(int64_t id_in, const Eigen::Vector3d& position_world, KeyFrame* reference, int64_t frame)
+MapPoint::MapPoint(int64_t id_in, const Eigen::Vector3d& position_world, Keyframe* reference, int64_t frame)
     : id(id_in), position(position_world), reference_keyframe(reference),
       first_keyframe_id(reference ? reference->id : -1), created_frame(frame) {}
 
-void MapPoint::AddObservation(KeyFrame* keyframe, int index) {
+void MapPoint::AddObservation(Keyframe* keyframe, int index) {
   if (observations.count(keyframe)) return;
   observations[keyframe] = index;
   num_observations_ += keyframe->features.HasDepth(size_t(index)) ? 2 : 1;
 }
 
-bool MapPoint::EraseObservation(KeyFrame* keyframe) {
+bool MapPoint::EraseObservation(Keyframe* keyframe) {
   auto it = observations.find(keyframe);
   if (it == observations.end()) return false;
   num_observations_ -= keyframe->features.HasDepth(size_t(it->second)) ? 2 : 1;
@@ -42,8 +42,8 @@ bool MapPoint::EraseObservation(KeyFrame* keyframe) {
   return num_observations_ <= 2;
 }
 
-int MapPoint::IndexIn(const KeyFrame* keyframe) const {
-  auto it = observations.find(const_cast<KeyFrame*>(keyframe));
+int MapPoint::IndexIn(const Keyframe* keyframe) const {
+  auto it = observations.find(const_cast<Keyframe*>(keyframe));
   return it == observations.end() ? -1 : it->second;
 }
 
@@ -102,18 +102,18 @@ MapPoint* MapPoint::Resolve() {
   return (p && !p->bad) ? p : nullptr;
 }
 
-// ---------------------------------------------------------------------------- KeyFrame
+// ---------------------------------------------------------------------------- Keyframe
 
-KeyFrame::KeyFrame(int64_t id_in, int64_t frame, double stamp, FrameFeatures feats, const Rigid3& pose)
+Keyframe::Keyframe(int64_t id_in, int64_t frame, double stamp, FrameFeatures feats, const Rigid3& pose)
     : id(id_in), frame_id(frame), timestamp(stamp), features(std::move(feats)), cam_from_world(pose),
       points(features.size(), nullptr) {}
 
-void KeyFrame::ErasePoint(MapPoint* point) {
+void Keyframe::ErasePoint(MapPoint* point) {
   const int index = point->IndexIn(this);
   if (index >= 0 && points[size_t(index)] == point) points[size_t(index)] = nullptr;
 }
 
-std::vector<MapPoint*> KeyFrame::MapPoints() const {
+std::vector<MapPoint*> Keyframe::MapPoints() const {
   std::vector<MapPoint*> out;
   for (MapPoint* p : points)
     if (p && !p->bad) out.push_back(p);
@@ -122,7 +122,7 @@ std::vector<MapPoint*> KeyFrame::MapPoints() const {
   return out;
 }
 
-int KeyFrame::TrackedPoints(int min_observations) const {
+int Keyframe::TrackedPoints(int min_observations) const {
   int n = 0;
   for (MapPoint* p : points) {
     if (p && !p->bad && (min_observations <= 0 || p->NumObservations() >= min_observations)) ++n;
@@ -130,17 +130,17 @@ int KeyFrame::TrackedPoints(int min_observations) const {
   return n;
 }
 
-void KeyFrame::AddConnection(KeyFrame* other, int weight) {
+void Keyframe::AddConnection(Keyframe* other, int weight) {
   connections[other] = weight;
   SortConnections();
 }
 
-void KeyFrame::EraseConnection(KeyFrame* other) {
+void Keyframe::EraseConnection(Keyframe* other) {
   if (connections.erase(other)) SortConnections();
 }
 
-void KeyFrame::SortConnections() {
-  std::vector<std::pair<int, KeyFrame*>> by_weight;
+void Keyframe::SortConnections() {
+  std::vector<std::pair<int, Keyframe*>> by_weight;
   for (const auto& [kf, w] : connections) by_weight.emplace_back(w, kf);
   std::stable_sort(by_weight.begin(), by_weight.end(),
                    [](const auto& a, const auto& b) { return a.first > b.first; });
@@ -152,8 +152,8 @@ void KeyFrame::SortConnections() {
   }
 }
 
-void KeyFrame::UpdateConnections() {
-  std::map<KeyFrame*, int, ById> counter;
+void Keyframe::UpdateConnections() {
+  std::map<Keyframe*, int, ById> counter;
   for (MapPoint* p : points) {
     if (!p || p->bad) continue;
     for (const auto& [kf, index] : p->observations) {
@@ -163,7 +163,7 @@ void KeyFrame::UpdateConnections() {
   if (counter.empty()) return;
   // Edges need 15 shared points; keep the strongest neighbour in any case.
   constexpr int kMinShared = 15;
-  KeyFrame* best = nullptr;
+  Keyframe* best = nullptr;
   int best_weight = 0;
   for (const auto& [kf, w] : counter) {
     if (w > best_weight) {
@@ -188,21 +188,21 @@ void KeyFrame::UpdateConnections() {
   }
 }
 
-std::vector<KeyFrame*> KeyFrame::BestCovisibles(size_t n) const {
-  std::vector<KeyFrame*> out;
-  for (KeyFrame* kf : ordered_connections) {
+std::vector<Keyframe*> Keyframe::BestCovisibles(size_t n) const {
+  std::vector<Keyframe*> out;
+  for (Keyframe* kf : ordered_connections) {
     if (out.size() >= n) break;
     if (!kf->bad) out.push_back(kf);
   }
   return out;
 }
 
-int KeyFrame::Weight(KeyFrame* other) const {
+int Keyframe::Weight(Keyframe* other) const {
   auto it = connections.find(other);
   return it == connections.end() ? 0 : it->second;
 }
 
-float KeyFrame::SceneMedianDepth() const {
+float Keyframe::SceneMedianDepth() const {
   std::vector<float> depths;
   for (MapPoint* p : points) {
     if (p && !p->bad) depths.push_back(float((cam_from_world * p->position).z()));
@@ -214,15 +214,15 @@ float KeyFrame::SceneMedianDepth() const {
 
 // ---------------------------------------------------------------------------- Map
 
-KeyFrame* Map::AddKeyFrame(int64_t frame_id, double timestamp, FrameFeatures features, const Rigid3& cam_from_world) {
+Keyframe* Map::AddKeyframe(int64_t frame_id, double timestamp, FrameFeatures features, const Rigid3& cam_from_world) {
   const int64_t id = int64_t(all_keyframes_.size());
-  all_keyframes_.push_back(std::make_unique<KeyFrame>(id, frame_id, timestamp, std::move(features), cam_from_world));
-  KeyFrame* kf = all_keyframes_.back().get();
+  all_keyframes_.push_back(std::make_unique<Keyframe>(id, frame_id, timestamp, std::move(features), cam_from_world));
+  Keyframe* kf = all_keyframes_.back().get();
   keyframes_[id] = kf;
   return kf;
 }
 
-MapPoint* Map::AddPoint(const Eigen::Vector3d& position_world, KeyFrame* reference, int64_t frame_id) {
+MapPoint* Map::AddPoint(const Eigen::Vector3d& position_world, Keyframe* reference, int64_t frame_id) {
   all_points_.push_back(std::make_unique<MapPoint>(next_point_id_++, position_world, reference, frame_id));
   MapPoint* p = all_points_.back().get();
   points_[p->id] = p;
@@ -260,7 +260,7 @@ void Map::ReplacePoint(MapPoint* old_point, MapPoint* new_point) {
   points_.erase(old_point->id);
 }
 
-void Map::EraseKeyFrame(KeyFrame* keyframe) {
+void Map::EraseKeyframe(Keyframe* keyframe) {
   if (keyframe->bad || keyframe->id == 0) return;
   for (auto& [kf, w] : keyframe->connections) kf->EraseConnection(keyframe);
   for (MapPoint* p : keyframe->points) {
@@ -268,16 +268,16 @@ void Map::EraseKeyFrame(KeyFrame* keyframe) {
   }
   // Spanning tree repair: each child is re-attached to the candidate parent (the old
   // parent or an already re-attached sibling) it shares most points with.
-  std::set<KeyFrame*, ById> parent_candidates;
+  std::set<Keyframe*, ById> parent_candidates;
   if (keyframe->parent) parent_candidates.insert(keyframe->parent);
   auto children = keyframe->children;
   while (!children.empty()) {
-    KeyFrame* best_child = nullptr;
-    KeyFrame* best_parent = nullptr;
+    Keyframe* best_child = nullptr;
+    Keyframe* best_parent = nullptr;
     int best_weight = -1;
-    for (KeyFrame* child : children) {
+    for (Keyframe* child : children) {
       if (child->bad) continue;
-      for (KeyFrame* candidate : parent_candidates) {
+      for (Keyframe* candidate : parent_candidates) {
         const int w = child->Weight(candidate);
         if (w > best_weight) {
           best_weight = w;
@@ -293,7 +293,7 @@ void Map::EraseKeyFrame(KeyFrame* keyframe) {
     children.erase(best_child);
   }
   if (keyframe->parent) keyframe->cam_from_parent = keyframe->cam_from_world * keyframe->parent->WorldFromCam();
-  for (KeyFrame* child : children) {
+  for (Keyframe* child : children) {
     child->parent = keyframe->parent;
     if (keyframe->parent) keyframe->parent->children.insert(child);
   }
@@ -314,21 +314,21 @@ void Map::EraseKeyFrame(KeyFrame* keyframe) {
   keyframes_.erase(keyframe->id);
 }
 
-void Map::LinkThroughObject(KeyFrame* keyframe, int64_t object_id, int delta) {
+void Map::LinkThroughObject(Keyframe* keyframe, int64_t object_id, int delta) {
   auto it = object_keyframes_.find(object_id);
   if (it == object_keyframes_.end()) return;
-  auto add = [delta](KeyFrame* a, KeyFrame* b) {
+  auto add = [delta](Keyframe* a, Keyframe* b) {
     const int w = (a->object_connections[b] += delta);
     if (w <= 0) a->object_connections.erase(b);
   };
-  for (KeyFrame* other : it->second) {
+  for (Keyframe* other : it->second) {
     if (other == keyframe) continue;
     add(keyframe, other);
     add(other, keyframe);
   }
 }
 
-void Map::AddObjectObservation(KeyFrame* keyframe, int64_t object_id) {
+void Map::AddObjectObservation(Keyframe* keyframe, int64_t object_id) {
   if (keyframe == nullptr || keyframe->bad || object_id < 0) return;
   if (keyframe->objects[object_id]++ > 0) return;  // already linked through this object
   LinkThroughObject(keyframe, object_id, +1);
@@ -339,8 +339,8 @@ void Map::MergeObjects(int64_t removed, int64_t kept) {
   if (removed == kept) return;
   auto it = object_keyframes_.find(removed);
   if (it == object_keyframes_.end()) return;
-  std::vector<std::pair<KeyFrame*, int>> counts;
-  for (KeyFrame* kf : it->second) counts.emplace_back(kf, kf->objects[removed]);
+  std::vector<std::pair<Keyframe*, int>> counts;
+  for (Keyframe* kf : it->second) counts.emplace_back(kf, kf->objects[removed]);
   RemoveObject(removed);
   for (const auto& [kf, count] : counts) {
     AddObjectObservation(kf, kept);
@@ -353,7 +353,7 @@ void Map::RemoveObject(int64_t object_id) {
   if (it == object_keyframes_.end()) return;
   // Observers leave one by one, so each pair loses the shared object once.
   while (!it->second.empty()) {
-    KeyFrame* kf = *it->second.begin();
+    Keyframe* kf = *it->second.begin();
     it->second.erase(it->second.begin());
     LinkThroughObject(kf, object_id, -1);
     kf->objects.erase(object_id);
@@ -361,23 +361,23 @@ void Map::RemoveObject(int64_t object_id) {
   object_keyframes_.erase(it);
 }
 
-std::vector<KeyFrame*> Map::KeyFramesObserving(int64_t object_id) const {
+std::vector<Keyframe*> Map::KeyframesObserving(int64_t object_id) const {
   auto it = object_keyframes_.find(object_id);
   if (it == object_keyframes_.end()) return {};
-  return std::vector<KeyFrame*>(it->second.begin(), it->second.end());
+  return std::vector<Keyframe*>(it->second.begin(), it->second.end());
 }
 
-std::vector<KeyFrame*> Map::ObjectCovisibles(const KeyFrame* keyframe) const {
-  std::vector<std::pair<int, KeyFrame*>> ranked;
+std::vector<Keyframe*> Map::ObjectCovisibles(const Keyframe* keyframe) const {
+  std::vector<std::pair<int, Keyframe*>> ranked;
   for (const auto& [kf, w] : keyframe->object_connections) ranked.emplace_back(w, kf);
   std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  std::vector<KeyFrame*> out;
+  std::vector<Keyframe*> out;
   for (const auto& [w, kf] : ranked) out.push_back(kf);
   return out;
 }
 
-std::vector<KeyFrame*> Map::KeyFrames() const {
-  std::vector<KeyFrame*> out;
+std::vector<Keyframe*> Map::Keyframes() const {
+  std::vector<Keyframe*> out;
   out.reserve(keyframes_.size());
   for (const auto& [id, kf] : keyframes_) out.push_back(kf);
   return out;
@@ -390,7 +390,7 @@ std::vector<MapPoint*> Map::Points() const {
   return out;
 }
 
-KeyFrame* Map::FindKeyFrame(int64_t id) const {
+Keyframe* Map::FindKeyframe(int64_t id) const {
   auto it = keyframes_.find(id);
   return it == keyframes_.end() ? nullptr : it->second;
 }

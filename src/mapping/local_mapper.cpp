@@ -21,13 +21,13 @@ constexpr float kFuseRadius = 3.0f;
 
 // A local BA problem copied from the map, and the map objects its entries stand for.
 struct LocalMapper::BundleAdjustmentJob {
-  KeyFrame* keyframe = nullptr;
-  std::vector<KeyFrame*> local, fixed;
+  Keyframe* keyframe = nullptr;
+  std::vector<Keyframe*> local, fixed;
   std::vector<MapPoint*> points;
   std::vector<BaKeyframe> ba_keyframes;
   std::vector<BaPoint> ba_points;
   std::vector<BaObservation> ba_observations;
-  std::vector<std::pair<KeyFrame*, MapPoint*>> observation_of;
+  std::vector<std::pair<Keyframe*, MapPoint*>> observation_of;
   LocalBaResult result;
   double ms = 0;  // collect + solve
 };
@@ -41,11 +41,11 @@ LocalMapper::LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer
 
 LocalMapper::~LocalMapper() { StopThread(); }
 
-void LocalMapper::InsertKeyFrame(KeyFrame* keyframe) {
+void LocalMapper::InsertKeyframe(Keyframe* keyframe) {
   if (sequential_) {
     ApplyPendingInline();
     const auto start = std::chrono::steady_clock::now();
-    PrepareKeyFrame(keyframe);
+    PrepareKeyframe(keyframe);
     if (pending_job_) SolveBundleAdjustment(*pending_job_);
     pending_ms_ = MillisecondsSince(start);
     pending_frames_left_ = config_.mapping.bundle_adjustment_lag;
@@ -160,7 +160,7 @@ void LocalMapper::StopThread() {
 
 void LocalMapper::Loop() {
   for (;;) {
-    KeyFrame* keyframe = nullptr;
+    Keyframe* keyframe = nullptr;
     {
       std::unique_lock<std::mutex> lock(queue_mutex_);
       queue_cv_.wait(lock, [this] { return !queue_.empty() || finish_requested_; });
@@ -175,7 +175,7 @@ void LocalMapper::Loop() {
     std::exception_ptr error;
     try {
       const auto start = std::chrono::steady_clock::now();
-      PrepareKeyFrame(keyframe);
+      PrepareKeyframe(keyframe);
       if (schedule_ == MapperSchedule::kLockstep) {
         {
           std::lock_guard<std::mutex> lock(queue_mutex_);
@@ -189,7 +189,7 @@ void LocalMapper::Loop() {
         std::unique_lock<std::mutex> lock(queue_mutex_);
         queue_cv_.wait(lock, [this] { return apply_through_ >= popped_; });
       }
-      FinishKeyFrame(keyframe);
+      FinishKeyframe(keyframe);
     } catch (...) {
       error = std::current_exception();
     }
@@ -209,7 +209,7 @@ void LocalMapper::Loop() {
   }
 }
 
-void LocalMapper::PrepareKeyFrame(KeyFrame* keyframe) {
+void LocalMapper::PrepareKeyframe(Keyframe* keyframe) {
   pending_keyframe_ = keyframe;
   pending_job_.reset();
   std::lock_guard<std::mutex> lock(map_.mutex());
@@ -222,7 +222,7 @@ void LocalMapper::PrepareKeyFrame(KeyFrame* keyframe) {
   }
 }
 
-void LocalMapper::FinishKeyFrame(KeyFrame* keyframe) {
+void LocalMapper::FinishKeyframe(Keyframe* keyframe) {
   const auto start = std::chrono::steady_clock::now();
   if (pending_job_) ApplyBundleAdjustment(*pending_job_);
   pending_job_.reset();
@@ -231,16 +231,16 @@ void LocalMapper::FinishKeyFrame(KeyFrame* keyframe) {
   if (after_bundle_adjustment) after_bundle_adjustment(keyframe);
   if (!HasQueued()) {
     std::lock_guard<std::mutex> lock(map_.mutex());
-    CullKeyFrames(keyframe);
+    CullKeyframes(keyframe);
   }
   timer_.Add("local_mapping", pending_ms_ + MillisecondsSince(start));
 }
 
 void LocalMapper::ApplyPendingInline() {
-  if (pending_keyframe_) FinishKeyFrame(pending_keyframe_);
+  if (pending_keyframe_) FinishKeyframe(pending_keyframe_);
 }
 
-void LocalMapper::InsertIntoMap(KeyFrame* keyframe) {
+void LocalMapper::InsertIntoMap(Keyframe* keyframe) {
   if (keyframe->bad) return;
   for (size_t i = 0; i < keyframe->points.size(); ++i) {
     MapPoint* p = keyframe->points[i];
@@ -261,7 +261,7 @@ void LocalMapper::InsertIntoMap(KeyFrame* keyframe) {
   keyframe->UpdateConnections();
 }
 
-void LocalMapper::CullRecentPoints(KeyFrame* keyframe) {
+void LocalMapper::CullRecentPoints(Keyframe* keyframe) {
   const int min_observations = 3;  // stereo / RGB-D
   for (auto it = recent_points_.begin(); it != recent_points_.end();) {
     MapPoint* p = *it;
@@ -282,7 +282,7 @@ void LocalMapper::CullRecentPoints(KeyFrame* keyframe) {
   }
 }
 
-void LocalMapper::CreateNewPoints(KeyFrame* keyframe) {
+void LocalMapper::CreateNewPoints(Keyframe* keyframe) {
   const FrameFeatures& f1 = keyframe->features;
   const Rigid3 cam1_from_world = keyframe->cam_from_world;
   const Rigid3 world_from_cam1 = cam1_from_world.Inverse();
@@ -294,7 +294,7 @@ void LocalMapper::CreateNewPoints(KeyFrame* keyframe) {
   TriangulationSearchOptions search;
   search.max_distance = config_.tracking.match_threshold_low;
 
-  for (KeyFrame* other : keyframe->BestCovisibles(size_t(config_.mapping.covisible_keyframes))) {
+  for (Keyframe* other : keyframe->BestCovisibles(size_t(config_.mapping.covisible_keyframes))) {
     if (HasQueued()) return;
     const Rigid3 cam2_from_world = other->cam_from_world;
     const Eigen::Vector3d center2 = other->CameraCenter();
@@ -389,7 +389,7 @@ bool LocalMapper::WithinChi2(const FrameFeatures& f, size_t index, T u, T v, T u
   return e2 <= config_.tracking.chi2_stereo * sigma2;
 }
 
-int LocalMapper::Fuse(KeyFrame* keyframe, const std::vector<MapPoint*>& points, float radius) {
+int LocalMapper::Fuse(Keyframe* keyframe, const std::vector<MapPoint*>& points, float radius) {
   const FrameFeatures& f = keyframe->features;
   const Rigid3 cam_from_world = keyframe->cam_from_world;
   const Eigen::Vector3d center = keyframe->CameraCenter();
@@ -439,16 +439,16 @@ int LocalMapper::Fuse(KeyFrame* keyframe, const std::vector<MapPoint*>& points, 
   return fused;
 }
 
-void LocalMapper::FuseWithNeighbours(KeyFrame* keyframe) {
-  std::vector<KeyFrame*> targets;
-  for (KeyFrame* n : keyframe->BestCovisibles(size_t(config_.mapping.covisible_keyframes))) {
+void LocalMapper::FuseWithNeighbours(Keyframe* keyframe) {
+  std::vector<Keyframe*> targets;
+  for (Keyframe* n : keyframe->BestCovisibles(size_t(config_.mapping.covisible_keyframes))) {
     if (n->bad || n->fuse_target_for_keyframe == keyframe->id) continue;
     targets.push_back(n);
     n->fuse_target_for_keyframe = keyframe->id;
   }
   const size_t first = targets.size();
   for (size_t k = 0; k < first; ++k) {
-    for (KeyFrame* n2 : targets[k]->BestCovisibles(kFusionSecondNeighbours)) {
+    for (Keyframe* n2 : targets[k]->BestCovisibles(kFusionSecondNeighbours)) {
       if (n2->bad || n2->fuse_target_for_keyframe == keyframe->id || n2 == keyframe) continue;
       targets.push_back(n2);
       n2->fuse_target_for_keyframe = keyframe->id;
@@ -456,9 +456,9 @@ void LocalMapper::FuseWithNeighbours(KeyFrame* keyframe) {
   }
   // Current points into the neighbours, then the neighbours' points into the current.
   const std::vector<MapPoint*> own = keyframe->MapPoints();
-  for (KeyFrame* target : targets) Fuse(target, own, kFuseRadius);
+  for (Keyframe* target : targets) Fuse(target, own, kFuseRadius);
   std::vector<MapPoint*> candidates;
-  for (KeyFrame* target : targets) {
+  for (Keyframe* target : targets) {
     for (MapPoint* p : target->MapPoints()) {
       if (p->fuse_candidate_for_keyframe == keyframe->id) continue;
       p->fuse_candidate_for_keyframe = keyframe->id;
@@ -473,31 +473,31 @@ void LocalMapper::FuseWithNeighbours(KeyFrame* keyframe) {
   keyframe->UpdateConnections();
 }
 
-std::unique_ptr<LocalMapper::BundleAdjustmentJob> LocalMapper::CollectBundleAdjustment(KeyFrame* keyframe) {
+std::unique_ptr<LocalMapper::BundleAdjustmentJob> LocalMapper::CollectBundleAdjustment(Keyframe* keyframe) {
   // The map is locked by the caller.
   const auto start = std::chrono::steady_clock::now();
-  if (keyframe->bad || map_.NumKeyFrames() < 3) return nullptr;
+  if (keyframe->bad || map_.NumKeyframes() < 3) return nullptr;
   abort_ba_ = false;
   auto job = std::make_unique<BundleAdjustmentJob>();
   job->keyframe = keyframe;
-  std::vector<KeyFrame*>& local = job->local;
-  std::vector<KeyFrame*>& fixed = job->fixed;
+  std::vector<Keyframe*>& local = job->local;
+  std::vector<Keyframe*>& fixed = job->fixed;
   std::vector<MapPoint*>& points = job->points;
   local.push_back(keyframe);
   keyframe->ba_local_for_keyframe = keyframe->id;
-  for (KeyFrame* n : keyframe->ordered_connections) {
+  for (Keyframe* n : keyframe->ordered_connections) {
     if (n->bad || n->ba_local_for_keyframe == keyframe->id) continue;
     n->ba_local_for_keyframe = keyframe->id;
     local.push_back(n);
   }
   if (extra_ba_keyframes) {
-    for (KeyFrame* n : extra_ba_keyframes(keyframe)) {
+    for (Keyframe* n : extra_ba_keyframes(keyframe)) {
       if (!n || n->bad || n->ba_local_for_keyframe == keyframe->id) continue;
       n->ba_local_for_keyframe = keyframe->id;
       local.push_back(n);
     }
   }
-  for (KeyFrame* kf : local) {
+  for (Keyframe* kf : local) {
     for (MapPoint* p : kf->MapPoints()) {
       if (p->ba_local_for_keyframe == keyframe->id) continue;
       p->ba_local_for_keyframe = keyframe->id;
@@ -511,13 +511,13 @@ std::unique_ptr<LocalMapper::BundleAdjustmentJob> LocalMapper::CollectBundleAdju
       fixed.push_back(kf);
     }
   }
-  std::map<const KeyFrame*, int> keyframe_index;
-  for (KeyFrame* kf : local) {
+  std::map<const Keyframe*, int> keyframe_index;
+  for (Keyframe* kf : local) {
     keyframe_index[kf] = int(job->ba_keyframes.size());
     // The first keyframe anchors the map.
     job->ba_keyframes.push_back({kf->id, kf->cam_from_world, kf->id == 0});
   }
-  for (KeyFrame* kf : fixed) {
+  for (Keyframe* kf : fixed) {
     keyframe_index[kf] = int(job->ba_keyframes.size());
     job->ba_keyframes.push_back({kf->id, kf->cam_from_world, true});
   }
@@ -556,7 +556,7 @@ void LocalMapper::ApplyBundleAdjustment(BundleAdjustmentJob& job) {
   const auto start = std::chrono::steady_clock::now();
   const LocalBaResult& result = job.result;
   if (!result.ran) return;
-  KeyFrame* keyframe = job.keyframe;
+  Keyframe* keyframe = job.keyframe;
   std::lock_guard<std::mutex> lock(map_.mutex());
   for (int o : result.outlier_observations) {
     auto [kf, p] = job.observation_of[size_t(o)];
@@ -565,7 +565,7 @@ void LocalMapper::ApplyBundleAdjustment(BundleAdjustmentJob& job) {
     if (p->EraseObservation(kf)) map_.ErasePoint(p);
   }
   for (size_t k = 0; k < job.local.size(); ++k) {
-    KeyFrame* kf = job.local[k];
+    Keyframe* kf = job.local[k];
     if (!kf->bad && !job.ba_keyframes[k].fixed) {
       if (spdlog::should_log(spdlog::level::debug)) {
         const Eigen::Vector3d c = job.ba_keyframes[k].cam_from_world.Inverse().translation();
@@ -590,11 +590,11 @@ void LocalMapper::ApplyBundleAdjustment(BundleAdjustmentJob& job) {
   timer_.Add("local_ba", job.ms + MillisecondsSince(start));
 }
 
-void LocalMapper::CullKeyFrames(KeyFrame* keyframe) {
+void LocalMapper::CullKeyframes(Keyframe* keyframe) {
   // A keyframe is redundant when 90% of its close points are seen by at least three
   // other keyframes at the same or a finer scale.
   const double redundancy = config_.mapping.keyframe_redundancy;
-  for (KeyFrame* kf : keyframe->BestCovisibles(keyframe->ordered_connections.size())) {
+  for (Keyframe* kf : keyframe->BestCovisibles(keyframe->ordered_connections.size())) {
     if (kf->id == 0 || kf->bad || kf == keyframe) continue;
     int considered = 0, redundant = 0;
     const FrameFeatures& f = kf->features;
@@ -613,7 +613,7 @@ void LocalMapper::CullKeyFrames(KeyFrame* keyframe) {
       if (seen >= 3) ++redundant;
     }
     if (considered > 0 && redundant > redundancy * considered) {
-      map_.EraseKeyFrame(kf);
+      map_.EraseKeyframe(kf);
       if (on_keyframe_culled) on_keyframe_culled(kf);
     }
   }

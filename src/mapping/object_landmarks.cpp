@@ -8,7 +8,7 @@
 namespace voom {
 
 namespace {
-constexpr size_t kMaxObjectCovisibleKeyFrames = 5;
+constexpr size_t kMaxObjectCovisibleKeyframes = 5;
 }
 
 ObjectLandmarks::ObjectLandmarks(const SystemConfig& config, Map& map)
@@ -50,7 +50,7 @@ std::vector<ObjectPointCandidates> ObjectLandmarks::CandidatesFor(const Frame& f
   return out;
 }
 
-void ObjectLandmarks::OnKeyFrame(KeyFrame* keyframe, const Frame& frame) {
+void ObjectLandmarks::OnKeyframe(Keyframe* keyframe, const Frame& frame) {
   if (frame_detections_.empty()) return;
   Pending pending;
   pending.depth = frame.depth.clone();
@@ -60,11 +60,11 @@ void ObjectLandmarks::OnKeyFrame(KeyFrame* keyframe, const Frame& frame) {
   pending_[keyframe->id] = std::move(pending);
 }
 
-std::vector<KeyFrame*> ObjectLandmarks::ObjectCovisibleKeyFrames(KeyFrame* keyframe) {
+std::vector<Keyframe*> ObjectLandmarks::ObjectCovisibleKeyframes(Keyframe* keyframe) {
   if (!guide_mapping_) return {};
   // The map's object graph, plus the objects the keyframe's detections were associated with
-  // in tracking: BA runs before ProcessKeyFrame adds its observations to the graph.
-  std::map<KeyFrame*, int, ById> shared(keyframe->object_connections.begin(), keyframe->object_connections.end());
+  // in tracking: BA runs before ProcessKeyframe adds its observations to the graph.
+  std::map<Keyframe*, int, ById> shared(keyframe->object_connections.begin(), keyframe->object_connections.end());
   std::vector<int64_t> pending_objects;
   {
     std::lock_guard<std::mutex> lock(pending_mutex_);
@@ -75,29 +75,29 @@ std::vector<KeyFrame*> ObjectLandmarks::ObjectCovisibleKeyFrames(KeyFrame* keyfr
   pending_objects.erase(std::unique(pending_objects.begin(), pending_objects.end()), pending_objects.end());
   for (int64_t id : pending_objects) {
     if (id < 0 || keyframe->objects.count(id)) continue;
-    for (KeyFrame* kf : map_.KeyFramesObserving(id)) shared[kf]++;
+    for (Keyframe* kf : map_.KeyframesObserving(id)) shared[kf]++;
   }
   // Ranked by shared objects; the point-covisible keyframes are already in the window.
-  std::vector<std::pair<int, KeyFrame*>> ranked;
+  std::vector<std::pair<int, Keyframe*>> ranked;
   for (const auto& [kf, n] : shared) {
     if (kf == keyframe || kf->bad || keyframe->connections.count(kf)) continue;
     ranked.emplace_back(n, kf);
   }
   std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  std::vector<KeyFrame*> out;
+  std::vector<Keyframe*> out;
   for (const auto& [n, kf] : ranked) {
-    if (out.size() >= kMaxObjectCovisibleKeyFrames) break;
+    if (out.size() >= kMaxObjectCovisibleKeyframes) break;
     out.push_back(kf);
   }
   return out;
 }
 
-void ObjectLandmarks::OnKeyFrameCulled(KeyFrame* keyframe) {
+void ObjectLandmarks::OnKeyframeCulled(Keyframe* keyframe) {
   {
     std::lock_guard<std::mutex> lock(pending_mutex_);
     pending_.erase(keyframe->id);
   }
-  // Map::EraseKeyFrame already took the keyframe out of the object graph.
+  // Map::EraseKeyframe already took the keyframe out of the object graph.
   const std::vector<int64_t> removed = objects_.RemoveKeyframe(keyframe->id);
   if (removed.empty()) return;
   const std::set<int64_t> gone(removed.begin(), removed.end());
@@ -106,7 +106,7 @@ void ObjectLandmarks::OnKeyFrameCulled(KeyFrame* keyframe) {
     if (gone.count(p->object_id)) p->object_id = -1;
 }
 
-void ObjectLandmarks::ProcessKeyFrame(KeyFrame* keyframe) {
+void ObjectLandmarks::ProcessKeyframe(Keyframe* keyframe) {
   Pending pending;
   {
     std::lock_guard<std::mutex> lock(pending_mutex_);
@@ -120,7 +120,7 @@ void ObjectLandmarks::ProcessKeyFrame(KeyFrame* keyframe) {
     std::lock_guard<std::mutex> lock(map_.mutex());
     if (keyframe->bad) return;
     // Keyframe poses moved in bundle adjustment: keep the object map's copies current.
-    for (KeyFrame* kf : map_.KeyFrames()) {
+    for (Keyframe* kf : map_.Keyframes()) {
       if (!kf->objects.empty()) objects_.UpdateKeyframePose(kf->id, kf->WorldFromCam());
     }
     input.keyframe_id = keyframe->id;
@@ -174,7 +174,7 @@ void ObjectLandmarks::FinalRefine() {
   std::vector<std::pair<int64_t, Rigid3>> poses;
   {
     std::lock_guard<std::mutex> lock(map_.mutex());
-    for (KeyFrame* kf : map_.KeyFrames()) poses.emplace_back(kf->id, kf->WorldFromCam());
+    for (Keyframe* kf : map_.Keyframes()) poses.emplace_back(kf->id, kf->WorldFromCam());
   }
   for (const auto& [id, pose] : poses) objects_.UpdateKeyframePose(id, pose);
   objects_.RefineAll();

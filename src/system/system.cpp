@@ -86,15 +86,15 @@ struct System::Impl {
   Impl(SystemConfig checked, const SystemOptions& options)
       : config(std::move(checked)), mode(options.mapping), sequence_dir(options.sequence_dir),
         tracker(config, map, timer), mapper(config, map, timer, ScheduleOf(mode)) {
-    tracker.SetKeyFrameSink(&mapper);
+    tracker.SetKeyframeSink(&mapper);
     if (options.objects) {
       objects = std::make_unique<ObjectLandmarks>(config, map);
       tracker.SetObjectGuide(objects.get());
-      mapper.extra_ba_keyframes = [this](KeyFrame* kf) { return objects->ObjectCovisibleKeyFrames(kf); };
-      mapper.on_keyframe_culled = [this](KeyFrame* kf) { objects->OnKeyFrameCulled(kf); };
-      mapper.after_bundle_adjustment = [this](KeyFrame* kf) {
+      mapper.extra_ba_keyframes = [this](Keyframe* kf) { return objects->ObjectCovisibleKeyframes(kf); };
+      mapper.on_keyframe_culled = [this](Keyframe* kf) { objects->OnKeyframeCulled(kf); };
+      mapper.after_bundle_adjustment = [this](Keyframe* kf) {
         const auto start = std::chrono::steady_clock::now();
-        objects->ProcessKeyFrame(kf);
+        objects->ProcessKeyframe(kf);
         timer.Add("objects", MillisecondsSince(start));
       };
     }
@@ -338,7 +338,7 @@ std::vector<StampedPose> System::KeyframeTrajectory() const {
   impl_->Quiesce();
   std::lock_guard<std::mutex> lock(impl_->map.mutex());
   std::vector<StampedPose> out;
-  for (KeyFrame* kf : impl_->map.KeyFrames()) out.push_back({kf->timestamp, kf->WorldFromCam()});
+  for (Keyframe* kf : impl_->map.Keyframes()) out.push_back({kf->timestamp, kf->WorldFromCam()});
   return out;
 }
 
@@ -346,7 +346,7 @@ std::vector<KeyframeInfo> System::Keyframes() const {
   impl_->Quiesce();
   std::lock_guard<std::mutex> lock(impl_->map.mutex());
   std::vector<KeyframeInfo> out;
-  for (KeyFrame* kf : impl_->map.KeyFrames()) {
+  for (Keyframe* kf : impl_->map.Keyframes()) {
     KeyframeInfo info;
     info.id = kf->id;
     info.timestamp = kf->timestamp;
@@ -401,7 +401,7 @@ RunStats System::Stats() const {
   RunStats s = impl_->stats;
   {
     std::lock_guard<std::mutex> lock(impl_->map.mutex());
-    s.keyframes = impl_->map.NumKeyFrames();
+    s.keyframes = impl_->map.NumKeyframes();
     s.map_points = impl_->map.NumPoints();
   }
   s.relocalised = impl_->tracker.num_relocalisations();
@@ -427,7 +427,7 @@ void SystemTestAccess::FailMappingAfterKeyframes(System& system, int keyframes, 
   LocalMapper& mapper = system.impl_->mapper;
   auto previous = mapper.after_bundle_adjustment;
   auto count = std::make_shared<int>(0);
-  mapper.after_bundle_adjustment = [previous, count, keyframes, fault](KeyFrame* kf) {
+  mapper.after_bundle_adjustment = [previous, count, keyframes, fault](Keyframe* kf) {
     if (previous) previous(kf);
     if (++*count >= keyframes) fault();
   };

@@ -75,9 +75,9 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
     if (state_ == TrackingState::kOk) {
       if (velocity_valid_ && frame.id > last_relocalisation_frame_id_ + 2) {
         ok = TrackWithMotionModel(frame);
-        if (!ok) ok = TrackReferenceKeyFrame(frame);
+        if (!ok) ok = TrackReferenceKeyframe(frame);
       } else {
-        ok = TrackReferenceKeyFrame(frame);
+        ok = TrackReferenceKeyframe(frame);
       }
     } else {
       ok = Relocalise(frame);
@@ -104,7 +104,7 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
         velocity_interval_ = frame.timestamp - last_frame_.timestamp;
         if (!velocity_valid_ && !initial_keyframe_checked_) {
           initial_keyframe_checked_ = true;
-          CorrectInitialKeyFrame(frame);
+          CorrectInitialKeyframe(frame);
         }
         velocity_valid_ = true;
       }
@@ -114,8 +114,8 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
           frame.outliers[i] = false;
         }
       }
-      if (NeedNewKeyFrame(frame)) {
-        CreateNewKeyFrame(frame);
+      if (NeedNewKeyframe(frame)) {
+        CreateNewKeyframe(frame);
         const Eigen::Vector3d c = created_keyframe_->CameraCenter();
         spdlog::debug("frame {}: new keyframe {} at {:.4f} {:.4f} {:.4f}", frame.id, created_keyframe_->id, c.x(), c.y(),
                       c.z());
@@ -128,15 +128,15 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
     }
   }
   if (ok && frame.has_pose) {
-    KeyFrame* reference = frame.reference_keyframe ? frame.reference_keyframe : reference_keyframe_;
+    Keyframe* reference = frame.reference_keyframe ? frame.reference_keyframe : reference_keyframe_;
     records_.push_back({timestamp, reference, frame.cam_from_world * reference->WorldFromCam()});
   }
-  if (created_keyframe_ && object_guide_) object_guide_->OnKeyFrame(created_keyframe_, frame);
+  if (created_keyframe_ && object_guide_) object_guide_->OnKeyframe(created_keyframe_, frame);
   lock.unlock();
   const double tracking_ms = MillisecondsSince(track_start);
   timer_.Add("tracking", tracking_ms);
   timer_.Add("frame", extraction_ms + tracking_ms);
-  if (created_keyframe_ && sink_) sink_->InsertKeyFrame(created_keyframe_);
+  if (created_keyframe_ && sink_) sink_->InsertKeyframe(created_keyframe_);
   // The last frame keeps no images: only its features, pose and matches are reused.
   frame.color.release();
   frame.depth.release();
@@ -206,9 +206,9 @@ void Tracker::RefineRollingShutter(Frame& frame) {
   DiscardOutliers(frame);
 }
 
-bool Tracker::CorrectInitialKeyFrame(Frame& frame) {
-  KeyFrame* initial = reference_keyframe_;
-  if (!(config_.tracking.rolling_shutter_readout > 0) || map_.NumKeyFrames() != 1 || !initial ||
+bool Tracker::CorrectInitialKeyframe(Frame& frame) {
+  Keyframe* initial = reference_keyframe_;
+  if (!(config_.tracking.rolling_shutter_readout > 0) || map_.NumKeyframes() != 1 || !initial ||
       (sink_ && !sink_->Idle())) {
     return false;
   }
@@ -241,7 +241,7 @@ bool Tracker::Initialise(Frame& frame) {
   if (with_depth < kMinInitialDepthPoints) return false;
   frame.cam_from_world = Rigid3::Identity();
   frame.has_pose = true;
-  KeyFrame* keyframe = map_.AddKeyFrame(frame.id, frame.timestamp, frame.features, frame.cam_from_world);
+  Keyframe* keyframe = map_.AddKeyframe(frame.id, frame.timestamp, frame.features, frame.cam_from_world);
   CreatePointsFromDepth(keyframe, frame, true);
   reference_keyframe_ = last_keyframe_ = keyframe;
   last_keyframe_frame_id_ = frame.id;
@@ -251,7 +251,7 @@ bool Tracker::Initialise(Frame& frame) {
   return true;
 }
 
-void Tracker::CreatePointsFromDepth(KeyFrame* keyframe, Frame& frame, bool initial) {
+void Tracker::CreatePointsFromDepth(Keyframe* keyframe, Frame& frame, bool initial) {
   const FrameFeatures& f = keyframe->features;
   const Rigid3 world_from_cam = keyframe->WorldFromCam();
   std::vector<std::pair<float, size_t>> by_depth;
@@ -392,8 +392,8 @@ bool Tracker::TrackWithMotionModel(Frame& frame) {
   return DiscardOutliers(frame) >= kMinPoseMatches;
 }
 
-bool Tracker::TrackReferenceKeyFrame(Frame& frame) {
-  KeyFrame* reference = reference_keyframe_;
+bool Tracker::TrackReferenceKeyframe(Frame& frame) {
+  Keyframe* reference = reference_keyframe_;
   frame.ResetMatches();
   std::vector<bool> train_mask(reference->features.size(), false);
   for (size_t i = 0; i < reference->points.size(); ++i) {
@@ -517,7 +517,7 @@ bool Tracker::IsInFrustum(MapPoint* point, const Frame& frame, float min_view_co
 void Tracker::UpdateLocalMap(Frame& frame) {
   // Local keyframes: those sharing points with the frame, their best covisibles, children
   // and parents (ORB-SLAM2 UpdateLocalKeyFrames).
-  std::map<KeyFrame*, int, ById> votes;
+  std::map<Keyframe*, int, ById> votes;
   for (size_t i = 0; i < frame.points.size(); ++i) {
     MapPoint* p = frame.points[i];
     if (!p) continue;
@@ -529,7 +529,7 @@ void Tracker::UpdateLocalMap(Frame& frame) {
   }
   if (votes.empty()) return;
   local_keyframes_.clear();
-  KeyFrame* best = nullptr;
+  Keyframe* best = nullptr;
   int best_votes = 0;
   for (const auto& [kf, n] : votes) {
     if (kf->bad) continue;
@@ -542,22 +542,22 @@ void Tracker::UpdateLocalMap(Frame& frame) {
   }
   const size_t direct = local_keyframes_.size();
   for (size_t k = 0; k < direct && local_keyframes_.size() < 80; ++k) {
-    KeyFrame* kf = local_keyframes_[k];
-    for (KeyFrame* n : kf->BestCovisibles(10)) {
+    Keyframe* kf = local_keyframes_[k];
+    for (Keyframe* n : kf->BestCovisibles(10)) {
       if (!n->bad && n->track_reference_for_frame != frame.id) {
         local_keyframes_.push_back(n);
         n->track_reference_for_frame = frame.id;
         break;
       }
     }
-    for (KeyFrame* child : kf->children) {
+    for (Keyframe* child : kf->children) {
       if (!child->bad && child->track_reference_for_frame != frame.id) {
         local_keyframes_.push_back(child);
         child->track_reference_for_frame = frame.id;
         break;
       }
     }
-    KeyFrame* parent = kf->parent;
+    Keyframe* parent = kf->parent;
     if (parent && !parent->bad && parent->track_reference_for_frame != frame.id) {
       local_keyframes_.push_back(parent);
       parent->track_reference_for_frame = frame.id;
@@ -566,13 +566,13 @@ void Tracker::UpdateLocalMap(Frame& frame) {
   // Coarse to fine (VOOM): keyframes that observe the map points of the objects associated in
   // this frame join the local map, most shared points first; they may be long past, so their
   // points are ones the frame-to-frame search cannot reach.
-  std::map<KeyFrame*, int, ById> object_votes;
+  std::map<Keyframe*, int, ById> object_votes;
   for (MapPoint* p : object_points_) {
     if (!p || p->bad) continue;
     for (const auto& [kf, index] : p->observations)
       if (!kf->bad && kf->track_reference_for_frame != frame.id) object_votes[kf]++;
   }
-  std::vector<std::pair<int, KeyFrame*>> ranked;
+  std::vector<std::pair<int, Keyframe*>> ranked;
   for (const auto& [kf, n] : object_votes) ranked.emplace_back(-n, kf);
   std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   int through_objects = 0;
@@ -588,7 +588,7 @@ void Tracker::UpdateLocalMap(Frame& frame) {
     frame.reference_keyframe = best;
   }
   local_points_.clear();
-  for (KeyFrame* kf : local_keyframes_) {
+  for (Keyframe* kf : local_keyframes_) {
     for (MapPoint* p : kf->points) {
       if (!p || p->bad || p->track_reference_for_frame == frame.id) continue;
       local_points_.push_back(p);
@@ -648,9 +648,9 @@ bool Tracker::TrackLocalMap(Frame& frame) {
   return matches_inliers_ >= required;
 }
 
-bool Tracker::NeedNewKeyFrame(const Frame& frame) const {
+bool Tracker::NeedNewKeyframe(const Frame& frame) const {
   const int max_frames = config_.MaxFramesBetweenKeyframes();
-  const size_t num_keyframes = map_.NumKeyFrames();
+  const size_t num_keyframes = map_.NumKeyframes();
   if (frame.id < last_relocalisation_frame_id_ + max_frames && num_keyframes > size_t(max_frames)) return false;
   // ORB-SLAM2's rule: the reference keyframe's points seen often enough, a depth observation
   // counting twice, so a point two RGB-D keyframes share already counts. Counting keyframes
@@ -685,8 +685,8 @@ bool Tracker::NeedNewKeyFrame(const Frame& frame) const {
   return sink_ == nullptr || sink_->QueueSize() < 3;
 }
 
-void Tracker::CreateNewKeyFrame(Frame& frame) {
-  KeyFrame* keyframe = map_.AddKeyFrame(frame.id, frame.timestamp, frame.features, frame.cam_from_world);
+void Tracker::CreateNewKeyframe(Frame& frame) {
+  Keyframe* keyframe = map_.AddKeyframe(frame.id, frame.timestamp, frame.features, frame.cam_from_world);
   // The keyframe takes over the frame's matches; local mapping adds the observations.
   for (size_t i = 0; i < frame.points.size(); ++i) {
     MapPoint* p = frame.points[i];
@@ -703,14 +703,14 @@ bool Tracker::Relocalise(Frame& frame) {
   // Candidates: every keyframe, most recent first (no bag-of-words vocabulary). Each is
   // matched by descriptor, a PnP RANSAC pose is refined by pose optimisation and then by
   // a projection search of the candidate's points.
-  std::vector<KeyFrame*> keyframes = map_.KeyFrames();
+  std::vector<Keyframe*> keyframes = map_.Keyframes();
   std::reverse(keyframes.begin(), keyframes.end());
   if (keyframes.size() > 60) keyframes.resize(60);
   const cv::Mat K = (cv::Mat_<double>(3, 3) << pinhole_.fx, 0, pinhole_.cx, 0, pinhole_.fy, pinhole_.cy, 0, 0, 1);
   DescriptorSearchOptions options;
   options.max_distance = config_.tracking.match_threshold_low;
   options.ratio = 0.75f;
-  for (KeyFrame* keyframe : keyframes) {
+  for (Keyframe* keyframe : keyframes) {
     std::vector<bool> train_mask(keyframe->features.size(), false);
     for (size_t i = 0; i < keyframe->points.size(); ++i)
       train_mask[i] = keyframe->points[i] && !keyframe->points[i]->bad;
@@ -789,7 +789,7 @@ std::vector<std::pair<double, Rigid3>> Tracker::WorldFromCamTrajectory() const {
   std::vector<std::pair<double, Rigid3>> out;
   out.reserve(records_.size());
   for (const auto& r : records_) {
-    KeyFrame* kf = r.reference;
+    Keyframe* kf = r.reference;
     Rigid3 cam_from_kf = r.cam_from_reference;
     // A culled reference is replaced by its parent through the stored relative pose.
     for (int guard = 0; kf && kf->bad && guard < 1000; ++guard) {

@@ -23,7 +23,7 @@ namespace {
 // Weights recomputed from scratch from the keyframes' object sets.
 std::map<std::pair<int64_t, int64_t>, int> BruteForceWeights(const Map& map) {
   std::map<std::pair<int64_t, int64_t>, int> out;
-  const std::vector<KeyFrame*> keyframes = map.KeyFrames();
+  const std::vector<Keyframe*> keyframes = map.Keyframes();
   for (size_t a = 0; a < keyframes.size(); ++a) {
     for (size_t b = a + 1; b < keyframes.size(); ++b) {
       int shared = 0;
@@ -40,7 +40,7 @@ void ExpectConsistent(const Map& map, const char* where) {
   SCOPED_TRACE(where);
   std::map<std::pair<int64_t, int64_t>, int> kept;
   std::set<int64_t> objects;
-  for (KeyFrame* kf : map.KeyFrames()) {
+  for (Keyframe* kf : map.Keyframes()) {
     for (const auto& [other, w] : kf->object_connections) {
       EXPECT_FALSE(other->bad) << "edge " << kf->id << "-" << other->id << " to a culled keyframe";
       EXPECT_GT(w, 0);
@@ -57,22 +57,22 @@ void ExpectConsistent(const Map& map, const char* where) {
   EXPECT_EQ(kept, BruteForceWeights(map));
   for (int64_t id : objects) {
     std::vector<int64_t> observers, holders;
-    for (KeyFrame* kf : map.KeyFramesObserving(id)) observers.push_back(kf->id);
-    for (KeyFrame* kf : map.KeyFrames())
+    for (Keyframe* kf : map.KeyframesObserving(id)) observers.push_back(kf->id);
+    for (Keyframe* kf : map.Keyframes())
       if (kf->objects.count(id)) holders.push_back(kf->id);
     EXPECT_EQ(observers, holders) << "object " << id;
   }
 }
 
-std::vector<KeyFrame*> AddKeyFrames(Map& map, int n) {
-  std::vector<KeyFrame*> out;
-  for (int i = 0; i < n; ++i) out.push_back(map.AddKeyFrame(i, 0.1 * i, FrameFeatures{}, Rigid3()));
+std::vector<Keyframe*> AddKeyframes(Map& map, int n) {
+  std::vector<Keyframe*> out;
+  for (int i = 0; i < n; ++i) out.push_back(map.AddKeyframe(i, 0.1 * i, FrameFeatures{}, Rigid3()));
   return out;
 }
 
 TEST(ObjectGraph, ObservationsMergesRemovalAndCulling) {
   Map map;
-  const std::vector<KeyFrame*> kf = AddKeyFrames(map, 5);
+  const std::vector<Keyframe*> kf = AddKeyframes(map, 5);
   // kf0: {1, 2}, kf1: {1}, kf2: {2, 3}, kf3: {3}, kf4: {1, 2, 3}
   map.AddObjectObservation(kf[0], 1);
   map.AddObjectObservation(kf[0], 2);
@@ -87,7 +87,7 @@ TEST(ObjectGraph, ObservationsMergesRemovalAndCulling) {
   EXPECT_EQ(kf[4]->object_connections.at(kf[0]), 2);
   EXPECT_EQ(kf[4]->object_connections.at(kf[2]), 2);
   EXPECT_EQ(kf[0]->object_connections.count(kf[3]), 0u);
-  const std::vector<KeyFrame*> best = map.ObjectCovisibles(kf[4]);
+  const std::vector<Keyframe*> best = map.ObjectCovisibles(kf[4]);
   ASSERT_EQ(best.size(), 4u);
   EXPECT_EQ(best[0], kf[0]);  // 2 shared, older than kf2
   EXPECT_EQ(best[1], kf[2]);
@@ -97,18 +97,18 @@ TEST(ObjectGraph, ObservationsMergesRemovalAndCulling) {
   EXPECT_EQ(kf[2]->objects.at(2), 2);
   EXPECT_EQ(kf[2]->objects.count(3), 0u);
   EXPECT_EQ(kf[3]->object_connections.at(kf[0]), 1);  // now through object 2
-  EXPECT_TRUE(map.KeyFramesObserving(3).empty());
+  EXPECT_TRUE(map.KeyframesObserving(3).empty());
 
   map.RemoveObject(1);
   ExpectConsistent(map, "after removing object 1");
   EXPECT_TRUE(kf[1]->object_connections.empty());
   EXPECT_EQ(kf[4]->object_connections.at(kf[0]), 1);
 
-  map.EraseKeyFrame(kf[2]);
+  map.EraseKeyframe(kf[2]);
   ExpectConsistent(map, "after culling keyframe 2");
   EXPECT_TRUE(kf[2]->objects.empty());
   EXPECT_TRUE(kf[2]->object_connections.empty());
-  for (KeyFrame* k : map.KeyFrames()) EXPECT_EQ(k->object_connections.count(kf[2]), 0u);
+  for (Keyframe* k : map.Keyframes()) EXPECT_EQ(k->object_connections.count(kf[2]), 0u);
 
   const MapData data = map.ToData();
   std::map<std::pair<int64_t, int64_t>, int> exported;
@@ -124,12 +124,12 @@ TEST(ObjectGraph, ObservationsMergesRemovalAndCulling) {
 TEST(ObjectGraph, RandomOperationsKeepTheGraphExact) {
   std::mt19937 rng(7);
   Map map;
-  std::vector<KeyFrame*> keyframes = AddKeyFrames(map, 40);
+  std::vector<Keyframe*> keyframes = AddKeyframes(map, 40);
   std::uniform_int_distribution<int> object(0, 14), op(0, 19);
   for (int step = 0; step < 600; ++step) {
     const int o = op(rng);
-    std::vector<KeyFrame*> live = map.KeyFrames();
-    KeyFrame* kf = live[std::uniform_int_distribution<size_t>(0, live.size() - 1)(rng)];
+    std::vector<Keyframe*> live = map.Keyframes();
+    Keyframe* kf = live[std::uniform_int_distribution<size_t>(0, live.size() - 1)(rng)];
     if (o < 15) {
       map.AddObjectObservation(kf, object(rng));
     } else if (o < 17) {
@@ -137,7 +137,7 @@ TEST(ObjectGraph, RandomOperationsKeepTheGraphExact) {
     } else if (o < 18) {
       map.RemoveObject(object(rng));
     } else if (live.size() > 5) {
-      map.EraseKeyFrame(kf);
+      map.EraseKeyframe(kf);
     }
     if (step % 50 == 49) ExpectConsistent(map, "random operations");
   }

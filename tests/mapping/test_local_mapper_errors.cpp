@@ -40,12 +40,12 @@ class LocalMapperErrors : public ::testing::Test {
 
 TEST_F(LocalMapperErrors, ThreadErrorReachesTheCaller) {
   int calls = 0;
-  mapper.after_bundle_adjustment = [&calls](KeyFrame*) {
+  mapper.after_bundle_adjustment = [&calls](Keyframe*) {
     ++calls;
     throw std::invalid_argument("object refinement failed");
   };
-  KeyFrame* first = map.AddKeyFrame(0, 0.0, FrameFeatures{}, Rigid3());
-  mapper.InsertKeyFrame(first);
+  Keyframe* first = map.AddKeyframe(0, 0.0, FrameFeatures{}, Rigid3());
+  mapper.InsertKeyframe(first);
   try {
     mapper.WaitUntilIdle();
     FAIL() << "WaitUntilIdle() returned although the mapping thread threw";
@@ -53,17 +53,17 @@ TEST_F(LocalMapperErrors, ThreadErrorReachesTheCaller) {
     EXPECT_EQ(std::string(e.what()), "object refinement failed");
   }
   // The thread stopped: a further keyframe is refused with the same error, never processed.
-  KeyFrame* second = map.AddKeyFrame(1, 0.1, FrameFeatures{}, Rigid3());
-  EXPECT_THROW(mapper.InsertKeyFrame(second), std::invalid_argument);
+  Keyframe* second = map.AddKeyframe(1, 0.1, FrameFeatures{}, Rigid3());
+  EXPECT_THROW(mapper.InsertKeyframe(second), std::invalid_argument);
   EXPECT_THROW(mapper.Finish(), std::invalid_argument);
   EXPECT_EQ(calls, 1);
 }
 
 TEST_F(LocalMapperErrors, NoErrorNoThrow) {
   int calls = 0;
-  mapper.after_bundle_adjustment = [&calls](KeyFrame*) { ++calls; };
-  mapper.InsertKeyFrame(map.AddKeyFrame(0, 0.0, FrameFeatures{}, Rigid3()));
-  mapper.InsertKeyFrame(map.AddKeyFrame(1, 0.1, FrameFeatures{}, Rigid3()));
+  mapper.after_bundle_adjustment = [&calls](Keyframe*) { ++calls; };
+  mapper.InsertKeyframe(map.AddKeyframe(0, 0.0, FrameFeatures{}, Rigid3()));
+  mapper.InsertKeyframe(map.AddKeyframe(1, 0.1, FrameFeatures{}, Rigid3()));
   EXPECT_NO_THROW(mapper.WaitUntilIdle());
   EXPECT_NO_THROW(mapper.Finish());
   EXPECT_EQ(calls, 2);
@@ -84,11 +84,11 @@ TEST(LocalMapperLockstep, StepThreeRunsOnlyWhenReleased) {
     std::lock_guard<std::mutex> lock(finished_mutex);
     return finished.size();
   };
-  mapper.after_bundle_adjustment = [&](KeyFrame* kf) {
+  mapper.after_bundle_adjustment = [&](Keyframe* kf) {
     std::lock_guard<std::mutex> lock(finished_mutex);
     finished.push_back(kf->id);
   };
-  mapper.InsertKeyFrame(map.AddKeyFrame(0, 0.0, FrameFeatures{}, Rigid3()));
+  mapper.InsertKeyframe(map.AddKeyframe(0, 0.0, FrameFeatures{}, Rigid3()));
   mapper.BeforeFrame();  // frame 1: waits for step (1) only
   EXPECT_TRUE(mapper.Idle());  // a keyframe waiting for its step (3) does not make mapping busy
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -98,16 +98,16 @@ TEST(LocalMapperLockstep, StepThreeRunsOnlyWhenReleased) {
   mapper.BeforeFrame();  // frame 3 = keyframe's frame + lag: released and joined
   EXPECT_EQ(count(), 1u);
   // A new keyframe first releases the pending one.
-  mapper.InsertKeyFrame(map.AddKeyFrame(1, 0.1, FrameFeatures{}, Rigid3()));
+  mapper.InsertKeyframe(map.AddKeyframe(1, 0.1, FrameFeatures{}, Rigid3()));
   mapper.BeforeFrame();
-  mapper.InsertKeyFrame(map.AddKeyFrame(2, 0.2, FrameFeatures{}, Rigid3()));
+  mapper.InsertKeyframe(map.AddKeyframe(2, 0.2, FrameFeatures{}, Rigid3()));
   EXPECT_EQ(count(), 2u);
   // WaitUntilIdle right after an insertion (the keyframe maybe not yet taken by the thread)
   // releases it too and returns.
   auto waited = std::async(std::launch::async, [&] { mapper.WaitUntilIdle(); });
   ASSERT_EQ(waited.wait_for(std::chrono::seconds(60)), std::future_status::ready) << "WaitUntilIdle hangs";
   EXPECT_EQ(count(), 3u);
-  mapper.InsertKeyFrame(map.AddKeyFrame(3, 0.3, FrameFeatures{}, Rigid3()));
+  mapper.InsertKeyframe(map.AddKeyframe(3, 0.3, FrameFeatures{}, Rigid3()));
   mapper.Finish();  // releases the last one
   std::lock_guard<std::mutex> lock(finished_mutex);
   EXPECT_EQ(finished, (std::vector<int>{0, 1, 2, 3}));

@@ -22,7 +22,7 @@
 
 namespace voom {
 
-class KeyFrame;
+class Keyframe;
 class MapPoint;
 
 // Orders graph nodes by id, so every iteration over a graph is deterministic.
@@ -33,7 +33,7 @@ struct ById {
 
 class MapPoint {
  public:
-  MapPoint(int64_t id, const Eigen::Vector3d& position_world, KeyFrame* reference_keyframe, int64_t created_frame);
+  MapPoint(int64_t id, const Eigen::Vector3d& position_world, Keyframe* reference_keyframe, int64_t created_frame);
 
   const int64_t id;
   Eigen::Vector3d position;                         // world, metres
@@ -41,8 +41,8 @@ class MapPoint {
   float min_distance = 0, max_distance = 0;         // scale-invariance range
   Descriptor descriptor{};                          // the observation descriptor closest to all others
   std::array<uint8_t, 3> color = {128, 128, 128};   // RGB
-  std::map<KeyFrame*, int, ById> observations;      // keyframe -> keypoint index
-  KeyFrame* reference_keyframe;
+  std::map<Keyframe*, int, ById> observations;      // keyframe -> keypoint index
+  Keyframe* reference_keyframe;
   const int64_t first_keyframe_id;
   const int64_t created_frame;
   int visible = 1, found = 1;                       // frames that could / did see it
@@ -60,10 +60,10 @@ class MapPoint {
 
   // Observation count as ORB-SLAM2 counts it: a keypoint with depth counts twice.
   int NumObservations() const { return num_observations_; }
-  void AddObservation(KeyFrame* keyframe, int index);
+  void AddObservation(Keyframe* keyframe, int index);
   // Returns true when the point became bad (too few observations left).
-  bool EraseObservation(KeyFrame* keyframe);
-  int IndexIn(const KeyFrame* keyframe) const;
+  bool EraseObservation(Keyframe* keyframe);
+  int IndexIn(const Keyframe* keyframe) const;
   // Mean viewing direction and distance range from the observations.
   void UpdateNormalAndDepth();
   // The observation descriptor with the least median distance to the others.
@@ -80,9 +80,9 @@ class MapPoint {
   int num_observations_ = 0;
 };
 
-class KeyFrame {
+class Keyframe {
  public:
-  KeyFrame(int64_t id, int64_t frame_id, double timestamp, FrameFeatures features, const Rigid3& cam_from_world);
+  Keyframe(int64_t id, int64_t frame_id, double timestamp, FrameFeatures features, const Rigid3& cam_from_world);
 
   const int64_t id;
   const int64_t frame_id;
@@ -98,11 +98,11 @@ class KeyFrame {
 
   std::vector<MapPoint*> points;  // per keypoint, nullptr = none
   // Point covisibility graph and spanning tree.
-  std::map<KeyFrame*, int, ById> connections;
-  std::vector<KeyFrame*> ordered_connections;  // by weight, descending
+  std::map<Keyframe*, int, ById> connections;
+  std::vector<Keyframe*> ordered_connections;  // by weight, descending
   std::vector<int> ordered_weights;
-  KeyFrame* parent = nullptr;
-  std::set<KeyFrame*, ById> children;
+  Keyframe* parent = nullptr;
+  std::set<Keyframe*, ById> children;
   // Set when the keyframe is culled: its pose relative to its parent at that time, so
   // frames that referenced it can still be placed.
   Rigid3 cam_from_parent;
@@ -110,7 +110,7 @@ class KeyFrame {
   // in this keyframe (object id -> detection count) and keyframes sharing objects with it
   // (-> number of objects both observe).
   std::map<int64_t, int> objects;
-  std::map<KeyFrame*, int, ById> object_connections;
+  std::map<Keyframe*, int, ById> object_connections;
   bool bad = false;
 
   // Scratch of the threads.
@@ -125,10 +125,10 @@ class KeyFrame {
   // Recomputes the covisibility edges (>= 15 shared points, or the best one) and attaches
   // this keyframe to the spanning tree the first time.
   void UpdateConnections();
-  void AddConnection(KeyFrame* other, int weight);
-  void EraseConnection(KeyFrame* other);
-  std::vector<KeyFrame*> BestCovisibles(size_t n) const;
-  int Weight(KeyFrame* other) const;
+  void AddConnection(Keyframe* other, int weight);
+  void EraseConnection(Keyframe* other);
+  std::vector<Keyframe*> BestCovisibles(size_t n) const;
+  int Weight(Keyframe* other) const;
   // Median depth of its points in this camera (for triangulation baselines).
   float SceneMedianDepth() const;
   bool InImage(float u, float v) const { return features.bounds.Contains(u, v); }
@@ -141,34 +141,34 @@ class Map {
  public:
   std::mutex& mutex() { return mutex_; }
 
-  KeyFrame* AddKeyFrame(int64_t frame_id, double timestamp, FrameFeatures features, const Rigid3& cam_from_world);
-  MapPoint* AddPoint(const Eigen::Vector3d& position_world, KeyFrame* reference, int64_t frame_id);
+  Keyframe* AddKeyframe(int64_t frame_id, double timestamp, FrameFeatures features, const Rigid3& cam_from_world);
+  MapPoint* AddPoint(const Eigen::Vector3d& position_world, Keyframe* reference, int64_t frame_id);
   // Flags a point bad, removes its observations from keyframes and the live set.
   void ErasePoint(MapPoint* point);
   // Replaces `old_point` by `new_point` everywhere (fusion of duplicates).
   void ReplacePoint(MapPoint* old_point, MapPoint* new_point);
   // Flags a keyframe bad, detaches it from the graphs and repairs the spanning tree.
-  void EraseKeyFrame(KeyFrame* keyframe);
+  void EraseKeyframe(Keyframe* keyframe);
 
-  std::vector<KeyFrame*> KeyFrames() const;   // live, by id
+  std::vector<Keyframe*> Keyframes() const;   // live, by id
   std::vector<MapPoint*> Points() const;      // live, by id
-  size_t NumKeyFrames() const { return keyframes_.size(); }
+  size_t NumKeyframes() const { return keyframes_.size(); }
   size_t NumPoints() const { return points_.size(); }
-  KeyFrame* FindKeyFrame(int64_t id) const;
+  Keyframe* FindKeyframe(int64_t id) const;
   MapPoint* FindPoint(int64_t id) const;
   // Every keyframe ever created (bad ones too), by id: frames keep references to them.
-  const std::vector<std::unique_ptr<KeyFrame>>& AllKeyFrames() const { return all_keyframes_; }
+  const std::vector<std::unique_ptr<Keyframe>>& AllKeyframes() const { return all_keyframes_; }
 
   // Object covisibility graph (VOOM): keyframe-object observations and keyframe-keyframe
-  // weights = shared objects, kept current through these calls and EraseKeyFrame.
-  void AddObjectObservation(KeyFrame* keyframe, int64_t object_id);
+  // weights = shared objects, kept current through these calls and EraseKeyframe.
+  void AddObjectObservation(Keyframe* keyframe, int64_t object_id);
   // Object `removed` merged into `kept`: its observations move over (counts add up).
   void MergeObjects(int64_t removed, int64_t kept);
   void RemoveObject(int64_t object_id);
   // Live keyframes observing the object, by id.
-  std::vector<KeyFrame*> KeyFramesObserving(int64_t object_id) const;
+  std::vector<Keyframe*> KeyframesObserving(int64_t object_id) const;
   // Keyframes sharing objects with `keyframe`, most shared first (ties: older first).
-  std::vector<KeyFrame*> ObjectCovisibles(const KeyFrame* keyframe) const;
+  std::vector<Keyframe*> ObjectCovisibles(const Keyframe* keyframe) const;
 
   // Plain-data picture of the live map, with both graphs (object landmarks are added by the
   // caller).
@@ -177,14 +177,14 @@ class Map {
  private:
   // Adds `delta` to the weight between `keyframe` and every other keyframe observing the
   // object (edges that reach 0 are removed).
-  void LinkThroughObject(KeyFrame* keyframe, int64_t object_id, int delta);
+  void LinkThroughObject(Keyframe* keyframe, int64_t object_id, int delta);
 
   std::mutex mutex_;
-  std::vector<std::unique_ptr<KeyFrame>> all_keyframes_;
+  std::vector<std::unique_ptr<Keyframe>> all_keyframes_;
   std::vector<std::unique_ptr<MapPoint>> all_points_;
-  std::map<int64_t, KeyFrame*> keyframes_;
+  std::map<int64_t, Keyframe*> keyframes_;
   std::map<int64_t, MapPoint*> points_;
-  std::map<int64_t, std::set<KeyFrame*, ById>> object_keyframes_;  // object id -> observers
+  std::map<int64_t, std::set<Keyframe*, ById>> object_keyframes_;  // object id -> observers
   int64_t next_point_id_ = 0;
 };
 

@@ -34,17 +34,17 @@
 namespace voom {
 
 enum class MapperSchedule {
-  kInline,    // in the caller's thread, inside InsertKeyFrame / BeforeFrame
+  kInline,    // in the caller's thread, inside InsertKeyframe / BeforeFrame
   kLockstep,  // own thread, joined deterministically (results equal kInline)
   kFree,      // own thread, never waited for; BA interrupted by new keyframes (ORB-SLAM2)
 };
 
-class LocalMapper : public KeyFrameSink {
+class LocalMapper : public KeyframeSink {
  public:
   LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer, MapperSchedule schedule);
   ~LocalMapper() override;
 
-  void InsertKeyFrame(KeyFrame* keyframe) override;
+  void InsertKeyframe(Keyframe* keyframe) override;
   bool Idle() const override;
   size_t QueueSize() const override;
   void InterruptBundleAdjustment() override { abort_ba_ = true; }
@@ -58,7 +58,7 @@ class LocalMapper : public KeyFrameSink {
   void BeforeFrame();
 
   // Processes everything queued and stops the thread. An exception thrown while mapping in the
-  // thread is rethrown here, by WaitUntilIdle() and by the next InsertKeyFrame().
+  // thread is rethrown here, by WaitUntilIdle() and by the next InsertKeyframe().
   void Finish();
   // True once the mapping thread has stopped on an error (the one the calls above rethrow),
   // so a caller can tell that error from its own thread's.
@@ -66,12 +66,12 @@ class LocalMapper : public KeyFrameSink {
 
   // Hook (objects): extra keyframes for the local BA of `keyframe`, called with the map
   // locked. They are optimised with the local window.
-  std::function<std::vector<KeyFrame*>(KeyFrame* keyframe)> extra_ba_keyframes;
+  std::function<std::vector<Keyframe*>(Keyframe* keyframe)> extra_ba_keyframes;
   // Hook (objects): called for every keyframe after local BA (or where it would run), with
   // the map unlocked.
-  std::function<void(KeyFrame* keyframe)> after_bundle_adjustment;
+  std::function<void(Keyframe* keyframe)> after_bundle_adjustment;
   // Hook (objects): called for a keyframe just culled, with the map locked.
-  std::function<void(KeyFrame* keyframe)> on_keyframe_culled;
+  std::function<void(Keyframe* keyframe)> on_keyframe_culled;
 
   size_t num_bundle_adjustments() const { return num_ba_; }
 
@@ -79,12 +79,12 @@ class LocalMapper : public KeyFrameSink {
   void Loop();
   void StopThread();
   void RethrowThreadError() const;  // with queue_mutex_ held
-  void InsertIntoMap(KeyFrame* keyframe);
-  void CullRecentPoints(KeyFrame* keyframe);
-  void CreateNewPoints(KeyFrame* keyframe);
-  void FuseWithNeighbours(KeyFrame* keyframe);
+  void InsertIntoMap(Keyframe* keyframe);
+  void CullRecentPoints(Keyframe* keyframe);
+  void CreateNewPoints(Keyframe* keyframe);
+  void FuseWithNeighbours(Keyframe* keyframe);
   // Projects `points` into `keyframe` and merges them with its points (ORB-SLAM2 Fuse).
-  int Fuse(KeyFrame* keyframe, const std::vector<MapPoint*>& points, float radius);
+  int Fuse(Keyframe* keyframe, const std::vector<MapPoint*>& points, float radius);
   // Chi-square test of a projection (u, v, u_right) against keypoint `index` of `f`,
   // stereo-style (u_right weighted as in BA) when the keypoint has depth. T is the
   // caller's precision.
@@ -93,14 +93,14 @@ class LocalMapper : public KeyFrameSink {
   // Local BA in three steps: the problem copied from the map (map locked), solved (map
   // unlocked), written back (map locked).
   struct BundleAdjustmentJob;
-  std::unique_ptr<BundleAdjustmentJob> CollectBundleAdjustment(KeyFrame* keyframe);
+  std::unique_ptr<BundleAdjustmentJob> CollectBundleAdjustment(Keyframe* keyframe);
   void SolveBundleAdjustment(BundleAdjustmentJob& job);
   void ApplyBundleAdjustment(BundleAdjustmentJob& job);
   // Step (1), step (2) and step (3) of mapping a keyframe.
-  void PrepareKeyFrame(KeyFrame* keyframe);
-  void FinishKeyFrame(KeyFrame* keyframe);
+  void PrepareKeyframe(Keyframe* keyframe);
+  void FinishKeyframe(Keyframe* keyframe);
   void ApplyPendingInline();
-  void CullKeyFrames(KeyFrame* keyframe);
+  void CullKeyframes(Keyframe* keyframe);
   bool HasQueued() const;
 
   SystemConfig config_;
@@ -114,7 +114,7 @@ class LocalMapper : public KeyFrameSink {
   mutable std::mutex queue_mutex_;
   std::condition_variable queue_cv_;
   std::condition_variable idle_cv_;
-  std::deque<KeyFrame*> queue_;
+  std::deque<Keyframe*> queue_;
   bool busy_ = false;
   bool finish_requested_ = false;
   std::exception_ptr thread_error_;  // first exception of the mapping thread
@@ -122,7 +122,7 @@ class LocalMapper : public KeyFrameSink {
   // The keyframe between steps (1) and (3) and its BA job (null: BA skipped); frames left
   // until its result is due; lockstep: step (1) done, and step (3) allowed for the keyframes
   // inserted up to number apply_through_ (popped_: the number of the one being mapped).
-  KeyFrame* pending_keyframe_ = nullptr;
+  Keyframe* pending_keyframe_ = nullptr;
   std::unique_ptr<BundleAdjustmentJob> pending_job_;
   double pending_ms_ = 0;  // time spent on steps (1) and (2), for the local_mapping timer
   int pending_frames_left_ = 0;

@@ -26,16 +26,16 @@ class ObjectLandmarks : public ObjectGuide {
 
   // ObjectGuide (called by the tracker with the map locked).
   std::vector<ObjectPointCandidates> CandidatesFor(const Frame& frame) override;
-  void OnKeyFrame(KeyFrame* keyframe, const Frame& frame) override;
+  void OnKeyframe(Keyframe* keyframe, const Frame& frame) override;
 
   // Local-mapping hooks. Map locked: earlier keyframes that share objects with `keyframe`.
-  std::vector<KeyFrame*> ObjectCovisibleKeyFrames(KeyFrame* keyframe);
+  std::vector<Keyframe*> ObjectCovisibleKeyframes(Keyframe* keyframe);
   // Map unlocked: adds the keyframe's detections to the object map (after local BA, so the
   // observations use the optimised poses).
-  void ProcessKeyFrame(KeyFrame* keyframe);
+  void ProcessKeyframe(Keyframe* keyframe);
   // A culled keyframe leaves the object map: its observations are dropped (objects left
   // with none are removed), so no object is refined against its stale pose. Map locked.
-  void OnKeyFrameCulled(KeyFrame* keyframe);
+  void OnKeyframeCulled(Keyframe* keyframe);
   // Re-optimises every object against the final keyframe poses.
   void FinalRefine();
 

@@ -20,7 +20,7 @@ struct Frame {
   std::vector<MapPoint*> points;  // per keypoint, nullptr = unmatched
   std::vector<bool> outliers;     // per keypoint, set by pose optimisation
   std::vector<bool> guided;       // per keypoint, matched through an object (coarse-to-fine)
-  KeyFrame* reference_keyframe = nullptr;
+  Keyframe* reference_keyframe = nullptr;
   cv::Mat color;  // BGR, kept for the keyframe it may become (point colours, objects)
   cv::Mat depth;  // metres
   // Rolling shutter: the undistorted keypoints as detected, and the rotation rate (rad/s,

@@ -5,12 +5,12 @@
 
 namespace voom {
 
-class KeyFrame;
+class Keyframe;
 
-class KeyFrameSink {
+class KeyframeSink {
  public:
-  virtual ~KeyFrameSink() = default;
-  virtual void InsertKeyFrame(KeyFrame* keyframe) = 0;
+  virtual ~KeyframeSink() = default;
+  virtual void InsertKeyframe(Keyframe* keyframe) = 0;
   // True when local mapping is waiting for work (ORB-SLAM2's AcceptKeyFrames).
   virtual bool Idle() const = 0;
   virtual size_t QueueSize() const = 0;

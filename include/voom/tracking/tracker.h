@@ -35,7 +35,7 @@ class ObjectGuide {
   // Called with the map locked and the frame's predicted pose. Returns candidate sets.
   virtual std::vector<ObjectPointCandidates> CandidatesFor(const Frame& frame) = 0;
   // Called after a keyframe has been created from `frame` (map locked).
-  virtual void OnKeyFrame(KeyFrame* keyframe, const Frame& frame) = 0;
+  virtual void OnKeyframe(Keyframe* keyframe, const Frame& frame) = 0;
 };
 
 // One tracked frame, stored relative to its reference keyframe so that the final
@@ -52,7 +52,7 @@ struct GuidedMatchStats {
 
 struct TrackedFrameRecord {
   double timestamp = 0;
-  KeyFrame* reference = nullptr;
+  Keyframe* reference = nullptr;
   Rigid3 cam_from_reference;
 };
 
@@ -60,7 +60,7 @@ class Tracker {
  public:
   Tracker(const SystemConfig& config, Map& map, StageTimer& timer);
 
-  void SetKeyFrameSink(KeyFrameSink* sink) { sink_ = sink; }
+  void SetKeyframeSink(KeyframeSink* sink) { sink_ = sink; }
   void SetObjectGuide(ObjectGuide* guide) { object_guide_ = guide; }
 
   // Tracks one frame. `color` BGR 8-bit, `depth` CV_32F metres. Returns the state.
@@ -76,7 +76,7 @@ class Tracker {
   bool JustRelocalised() const { return just_relocalised_; }
   const Frame& LastFrame() const { return last_frame_; }
   // Keyframe created by the last Track() call, or nullptr.
-  KeyFrame* LastCreatedKeyFrame() const { return created_keyframe_; }
+  Keyframe* LastCreatedKeyframe() const { return created_keyframe_; }
 
   // Final trajectory, poses through the keyframes' current (optimised) poses. Call with
   // local mapping finished.
@@ -94,7 +94,7 @@ class Tracker {
   void CompensateRollingShutter(Frame& frame);
   bool Initialise(Frame& frame);
   bool TrackWithMotionModel(Frame& frame);
-  bool TrackReferenceKeyFrame(Frame& frame);
+  bool TrackReferenceKeyframe(Frame& frame);
   bool Relocalise(Frame& frame);
   bool TrackLocalMap(Frame& frame);
   void AddObjectGuidedMatches(Frame& frame);
@@ -110,16 +110,16 @@ class Tracker {
   // Matches projected candidates into the frame's unmatched keypoints; returns how many.
   int AssignProjectionMatches(Frame& frame, const std::vector<ProjectionCandidate>& candidates,
                               const std::vector<MapPoint*>& sources, const ProjectionSearchOptions& options);
-  bool NeedNewKeyFrame(const Frame& frame) const;
-  void CreateNewKeyFrame(Frame& frame);
+  bool NeedNewKeyframe(const Frame& frame) const;
+  void CreateNewKeyframe(Frame& frame);
   // Creates map points in `keyframe` from its closest depth keypoints (RGB-D).
-  void CreatePointsFromDepth(KeyFrame* keyframe, Frame& frame, bool initial);
+  void CreatePointsFromDepth(Keyframe* keyframe, Frame& frame, bool initial);
   // Rolling shutter: keypoints moved to the middle row's time under rotation rate omega,
   // and the rate re-estimated from the frame's first pose (see tracker.cpp).
   void MoveToMiddleRow(Frame& frame, const Eigen::Vector3d& omega) const;
   void RefineRollingShutter(Frame& frame);
   // Once, at the first velocity: the first keyframe's shear removed (see tracker.cpp).
-  bool CorrectInitialKeyFrame(Frame& frame);
+  bool CorrectInitialKeyframe(Frame& frame);
   bool IsInFrustum(MapPoint* point, const Frame& frame, float min_view_cos) const;
   std::array<uint8_t, 3> ColorAt(const Frame& frame, size_t keypoint) const;
 
@@ -131,15 +131,15 @@ class Tracker {
   Map& map_;
   StageTimer& timer_;
   FrameFeatureExtractor extractor_;
-  KeyFrameSink* sink_ = nullptr;
+  KeyframeSink* sink_ = nullptr;
   ObjectGuide* object_guide_ = nullptr;
 
   TrackingState state_ = TrackingState::kNotInitialised;
   Frame last_frame_;
   int64_t next_frame_id_ = 0;
-  KeyFrame* reference_keyframe_ = nullptr;
-  KeyFrame* last_keyframe_ = nullptr;
-  KeyFrame* created_keyframe_ = nullptr;
+  Keyframe* reference_keyframe_ = nullptr;
+  Keyframe* last_keyframe_ = nullptr;
+  Keyframe* created_keyframe_ = nullptr;
   int64_t last_keyframe_frame_id_ = 0;
   int64_t last_relocalisation_frame_id_ = -1000;
   bool velocity_valid_ = false;
@@ -150,7 +150,7 @@ class Tracker {
   bool just_relocalised_ = false;
   size_t num_relocalisations_ = 0;
   GuidedMatchStats guided_stats_;
-  std::vector<KeyFrame*> local_keyframes_;
+  std::vector<Keyframe*> local_keyframes_;
   std::vector<MapPoint*> local_points_;
   std::vector<MapPoint*> object_points_;  // points of the objects associated in the current frame
   std::vector<TrackedFrameRecord> records_;
