@@ -53,6 +53,7 @@
 #include "voom/io/trajectory.h"
 #include "voom/io/tum_sequence.h"
 #include "voom/map/map_data.h"
+#include "voom/tracking/track_state.h"
 
 namespace voom {
 
@@ -71,14 +72,8 @@ enum class MappingMode {
   kFree,
 };
 
-// The result of tracking one frame.
-enum class TrackState {
-  kNotInitialised,  // no map yet (the first frame with enough depth starts it)
-  kOk,              // tracked
-  kRelocalised,     // tracked, after being lost
-  kLost,            // not tracked: the frame has no pose and is left out of Trajectory()
-};
-const char* ToString(TrackState state);  // "not_initialised", "ok", "relocalised", "lost"
+// The result of tracking one frame is the tracker's TrackState (kNotInitialised, kOk,
+// kRelocalised, kLost; ToString gives its label), from voom/tracking/track_state.h.
 
 struct SystemOptions {
   MappingMode mapping = MappingMode::kLockstep;

@@ -58,20 +58,6 @@ void CheckDetection(const Detection& d, const std::string& where) {
 
 }  // namespace
 
-const char* ToString(TrackState state) {
-  switch (state) {
-    case TrackState::kNotInitialised:
-      return "not_initialised";
-    case TrackState::kOk:
-      return "ok";
-    case TrackState::kRelocalised:
-      return "relocalised";
-    case TrackState::kLost:
-      return "lost";
-  }
-  return "unknown";
-}
-
 namespace {
 MapperSchedule ScheduleOf(MappingMode mode) {
   switch (mode) {
@@ -137,28 +123,20 @@ struct System::Impl {
         timer.Add("mapping_wait", MillisecondsSince(start));
       }
       if (objects) objects->SetFrameDetections(input.detections);
-      const TrackingState state = tracker.Track(input.timestamp, input.color, input.depth, input.rgb_path,
-                                                input.depth_path, std::move(input.features), input.extraction_ms,
-                                                input.depth_timestamp);
+      last_state = tracker.Track(input.timestamp, input.color, input.depth, input.rgb_path, input.depth_path,
+                                 std::move(input.features), input.extraction_ms, input.depth_timestamp);
       ++stats.frames;
-      switch (state) {
-        case TrackingState::kOk:
+      switch (last_state) {
+        case TrackState::kRelocalised:
+          ++stats.relocalised;
           ++stats.tracked;
-          if (tracker.JustRelocalised()) {
-            ++stats.relocalised;
-            last_state = TrackState::kRelocalised;
-          } else {
-            last_state = TrackState::kOk;
-          }
           break;
-        case TrackingState::kNotInitialised:
-          ++stats.lost;
-          last_state = TrackState::kNotInitialised;
+        case TrackState::kOk:
+          ++stats.tracked;
           break;
-        case TrackingState::kLost:
-        default:
+        case TrackState::kNotInitialised:
+        case TrackState::kLost:
           ++stats.lost;
-          last_state = TrackState::kLost;
           break;
       }
       return last_state;

@@ -37,9 +37,9 @@ std::array<uint8_t, 3> Tracker::ColorAt(const Frame& frame, size_t i) const {
   return {bgr[2], bgr[1], bgr[0]};
 }
 
-TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::Mat& depth,
-                             const std::string& rgb_path, const std::string& depth_path,
-                             std::optional<FrameFeatures> features, double extraction_ms, double depth_timestamp) {
+TrackState Tracker::Track(double timestamp, const cv::Mat& color, const cv::Mat& depth,
+                          const std::string& rgb_path, const std::string& depth_path,
+                          std::optional<FrameFeatures> features, double extraction_ms, double depth_timestamp) {
   Frame frame;
   frame.id = next_frame_id_++;
   frame.timestamp = timestamp;
@@ -63,16 +63,16 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
   just_relocalised_ = false;
   std::unique_lock<std::mutex> lock(map_.mutex());
   bool ok = false;
-  if (state_ == TrackingState::kNotInitialised) {
+  if (state_ == TrackState::kNotInitialised) {
     ok = Initialise(frame);
     if (ok) {
-      state_ = TrackingState::kOk;
+      state_ = TrackState::kOk;
       created_keyframe_ = last_keyframe_;
       created_keyframe_->rgb_path = rgb_path;
       created_keyframe_->depth_path = depth_path;
     }
   } else {
-    if (state_ == TrackingState::kOk) {
+    if (state_ == TrackState::kOk) {
       if (velocity_valid_ && frame.id > last_relocalisation_frame_id_ + 2) {
         ok = TrackWithMotionModel(frame);
         if (!ok) ok = TrackReferenceKeyframe(frame);
@@ -97,7 +97,7 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
                     frame.id, initial_matches, matches_inliers_, local_keyframes_.size(), local_points_.size(), c.x(),
                     c.y(), c.z());
     }
-    state_ = ok ? TrackingState::kOk : TrackingState::kLost;
+    state_ = ok ? TrackState::kOk : TrackState::kLost;
     if (ok) {
       if (last_frame_.has_pose) {
         velocity_ = frame.cam_from_world * last_frame_.cam_from_world.Inverse();
@@ -141,7 +141,7 @@ TrackingState Tracker::Track(double timestamp, const cv::Mat& color, const cv::M
   frame.color.release();
   frame.depth.release();
   last_frame_ = std::move(frame);
-  return state_;
+  return just_relocalised_ ? TrackState::kRelocalised : state_;
 }
 
 double Tracker::CompensateDepthTime(Frame& frame, double depth_timestamp) {

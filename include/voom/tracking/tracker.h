@@ -16,11 +16,10 @@
 #include "voom/map/map.h"
 #include "voom/tracking/frame.h"
 #include "voom/tracking/keyframe_sink.h"
+#include "voom/tracking/track_state.h"
 #include "voom/tracking/pose_optimizer.h"
 
 namespace voom {
-
-enum class TrackingState { kNotInitialised, kOk, kLost };
 
 // Map points an object offers to a frame: keypoints inside the object's detection are
 // matched against them by descriptor (they may have been seen long ago).
@@ -63,17 +62,16 @@ class Tracker {
   void SetKeyframeSink(KeyframeSink* sink) { sink_ = sink; }
   void SetObjectGuide(ObjectGuide* guide) { object_guide_ = guide; }
 
-  // Tracks one frame. `color` BGR 8-bit, `depth` CV_32F metres. Returns the state.
+  // Tracks one frame. `color` BGR 8-bit, `depth` CV_32F metres. Returns the state
+  // (kRelocalised: tracked again after being lost).
   // `features`, when given, are the frame's features already extracted (with an extractor
   // of the same config, e.g. on a prefetch thread, in `extraction_ms`); otherwise the
   // tracker extracts them.
   // `depth_timestamp` is the depth image's own time (NaN = the colour image's; see
   // Tracking.depthTimeCompensation).
-  TrackingState Track(double timestamp, const cv::Mat& color, const cv::Mat& depth, const std::string& rgb_path,
-                      const std::string& depth_path, std::optional<FrameFeatures> features = std::nullopt,
-                      double extraction_ms = 0.0, double depth_timestamp = std::numeric_limits<double>::quiet_NaN());
-  // True when the last Track() call recovered from a lost state.
-  bool JustRelocalised() const { return just_relocalised_; }
+  TrackState Track(double timestamp, const cv::Mat& color, const cv::Mat& depth, const std::string& rgb_path,
+                   const std::string& depth_path, std::optional<FrameFeatures> features = std::nullopt,
+                   double extraction_ms = 0.0, double depth_timestamp = std::numeric_limits<double>::quiet_NaN());
   const Frame& LastFrame() const { return last_frame_; }
   // Keyframe created by the last Track() call, or nullptr.
   Keyframe* LastCreatedKeyframe() const { return created_keyframe_; }
@@ -134,7 +132,7 @@ class Tracker {
   KeyframeSink* sink_ = nullptr;
   ObjectGuide* object_guide_ = nullptr;
 
-  TrackingState state_ = TrackingState::kNotInitialised;
+  TrackState state_ = TrackState::kNotInitialised;  // never kRelocalised (that is kOk)
   Frame last_frame_;
   int64_t next_frame_id_ = 0;
   Keyframe* reference_keyframe_ = nullptr;
