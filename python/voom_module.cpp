@@ -484,20 +484,9 @@ std::vector<MapPointInfo> PointInfos(const MapData& map) {
   return out;
 }
 
-std::vector<ObjectRecord> ObjectRecords(const MapData& map) {  // as ObjectMap::ToRecords
+std::vector<ObjectRecord> ObjectRecords(const MapData& map) {
   std::vector<ObjectRecord> out;
-  for (const ObjectData& d : map.objects) {
-    ObjectRecord r;
-    r.id = int(d.id);
-    r.category = d.category;
-    r.center = d.center;
-    r.axes = d.axes;
-    r.rotation = d.rotation;
-    r.observations = int(d.observations.size());
-    r.score = d.score;
-    r.map_points = d.map_point_ids;
-    out.push_back(std::move(r));
-  }
+  for (const ObjectData& d : map.objects) out.push_back(ToObjectRecord(d));
   return out;
 }
 

@@ -26,6 +26,20 @@ std::vector<double> Numbers(const json& j, size_t n, const std::string& where) {
 }
 }  // namespace
 
+ObjectRecord ToObjectRecord(const ObjectData& object) {
+  ObjectRecord r;
+  r.id = int(object.id);
+  r.category = object.category;
+  r.shape = "ellipsoid";
+  r.center = object.center;
+  r.axes = object.axes;
+  r.rotation = object.rotation;
+  r.observations = int(object.observations.size());
+  r.score = object.score;
+  r.map_points = object.map_point_ids;
+  return r;
+}
+
 std::vector<ObjectRecord> ReadObjectFile(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open object file");

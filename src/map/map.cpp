@@ -237,6 +237,7 @@ void Map::ErasePoint(MapPoint* point) {
       kf->points[size_t(index)] = nullptr;
   }
   point->observations.clear();
+  SetPointObject(point, -1);
   points_.erase(point->id);
 }
 
@@ -257,6 +258,7 @@ void Map::ReplacePoint(MapPoint* old_point, MapPoint* new_point) {
   new_point->found += old_point->found;
   new_point->visible += old_point->visible;
   new_point->ComputeDistinctiveDescriptor();
+  SetPointObject(old_point, -1);
   points_.erase(old_point->id);
 }
 
@@ -337,18 +339,26 @@ void Map::AddObjectObservation(Keyframe* keyframe, int64_t object_id) {
 
 void Map::MergeObjects(int64_t removed, int64_t kept) {
   if (removed == kept) return;
-  auto it = object_keyframes_.find(removed);
-  if (it == object_keyframes_.end()) return;
+  std::vector<MapPoint*> points = PointsOfObject(removed);
   std::vector<std::pair<Keyframe*, int>> counts;
-  for (Keyframe* kf : it->second) counts.emplace_back(kf, kf->objects[removed]);
+  auto it = object_keyframes_.find(removed);
+  if (it != object_keyframes_.end()) {
+    for (Keyframe* kf : it->second) counts.emplace_back(kf, kf->objects[removed]);
+  }
   RemoveObject(removed);
   for (const auto& [kf, count] : counts) {
     AddObjectObservation(kf, kept);
     kf->objects[kept] += count - 1;
   }
+  for (MapPoint* p : points) SetPointObject(p, kept);
 }
 
 void Map::RemoveObject(int64_t object_id) {
+  auto attached = object_points_.find(object_id);
+  if (attached != object_points_.end()) {
+    for (MapPoint* p : attached->second) p->object_id_ = -1;
+    object_points_.erase(attached);
+  }
   auto it = object_keyframes_.find(object_id);
   if (it == object_keyframes_.end()) return;
   // Observers leave one by one, so each pair loses the shared object once.
@@ -359,6 +369,27 @@ void Map::RemoveObject(int64_t object_id) {
     kf->objects.erase(object_id);
   }
   object_keyframes_.erase(it);
+}
+
+void Map::SetPointObject(MapPoint* point, int64_t object_id) {
+  if (point == nullptr || point->object_id_ == object_id) return;
+  // Only live points are attached (a bad point is only ever detached).
+  if (object_id >= 0 && point->bad) return;
+  if (point->object_id_ >= 0) {
+    auto it = object_points_.find(point->object_id_);
+    if (it != object_points_.end()) {
+      it->second.erase(point);
+      if (it->second.empty()) object_points_.erase(it);
+    }
+  }
+  point->object_id_ = object_id;
+  if (object_id >= 0) object_points_[object_id].insert(point);
+}
+
+std::vector<MapPoint*> Map::PointsOfObject(int64_t object_id) const {
+  auto it = object_points_.find(object_id);
+  if (it == object_points_.end()) return {};
+  return std::vector<MapPoint*>(it->second.begin(), it->second.end());
 }
 
 std::vector<Keyframe*> Map::KeyframesObserving(int64_t object_id) const {
@@ -435,7 +466,7 @@ MapData Map::ToData() const {
     d.normal = p->normal;
     d.min_distance = p->min_distance;
     d.max_distance = p->max_distance;
-    d.object_id = p->object_id;
+    d.object_id = p->object_id();
     for (const auto& [kf, index] : p->observations) d.observations.push_back({kf->id, index});
     data.points.push_back(std::move(d));
   }

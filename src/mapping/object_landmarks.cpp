@@ -32,20 +32,17 @@ std::vector<ObjectPointCandidates> ObjectLandmarks::CandidatesFor(const Frame& f
   const auto associations = objects_.Associate(frame.cam_from_world, config_.camera, frame_detections_);
   for (size_t d = 0; d < associations.size(); ++d) {
     if (associations[d] < 0) continue;
-    const auto object = objects_.Find(associations[d]);
-    if (!object || object->map_point_ids.empty()) continue;
-    const Box& box = frame_detections_[d].box;
     ObjectPointCandidates set;
+    set.points = map_.PointsOfObject(associations[d]);
+    if (set.points.empty()) continue;
+    const Box& box = frame_detections_[d].box;
     const Eigen::Vector2d c = box.Center();
     const float radius = float(0.5 * std::max(box.Width(), box.Height()));
     for (int i : frame.features.FeaturesInArea(float(c.x()), float(c.y()), radius)) {
       const cv::Point2f& p = frame.features.keypoints_undistorted[size_t(i)].pt;
       if (box.Contains({p.x, p.y})) set.keypoint_indices.push_back(i);
     }
-    for (int64_t id : object->map_point_ids) {
-      if (MapPoint* p = map_.FindPoint(id)) set.points.push_back(p);
-    }
-    if (!set.keypoint_indices.empty() && !set.points.empty()) out.push_back(std::move(set));
+    if (!set.keypoint_indices.empty()) out.push_back(std::move(set));
   }
   return out;
 }
@@ -97,13 +94,15 @@ void ObjectLandmarks::OnKeyframeCulled(Keyframe* keyframe) {
     std::lock_guard<std::mutex> lock(pending_mutex_);
     pending_.erase(keyframe->id);
   }
-  // Map::EraseKeyframe already took the keyframe out of the object graph.
-  const std::vector<int64_t> removed = objects_.RemoveKeyframe(keyframe->id);
-  if (removed.empty()) return;
-  const std::set<int64_t> gone(removed.begin(), removed.end());
-  for (int64_t id : removed) map_.RemoveObject(id);
-  for (MapPoint* p : map_.Points())
-    if (gone.count(p->object_id)) p->object_id = -1;
+  // Map::EraseKeyframe already took the keyframe out of the object graph; objects left
+  // without observations leave the map with their points' links.
+  for (int64_t id : objects_.RemoveKeyframe(keyframe->id)) map_.RemoveObject(id);
+}
+
+KeyframePoses ObjectLandmarks::KeyframePosesLocked() const {
+  KeyframePoses poses;
+  for (Keyframe* kf : map_.Keyframes()) poses.emplace(kf->id, kf->WorldFromCam());
+  return poses;
 }
 
 void ObjectLandmarks::ProcessKeyframe(Keyframe* keyframe) {
@@ -119,12 +118,10 @@ void ObjectLandmarks::ProcessKeyframe(Keyframe* keyframe) {
   {
     std::lock_guard<std::mutex> lock(map_.mutex());
     if (keyframe->bad) return;
-    // Keyframe poses moved in bundle adjustment: keep the object map's copies current.
-    for (Keyframe* kf : map_.Keyframes()) {
-      if (!kf->objects.empty()) objects_.UpdateKeyframePose(kf->id, kf->WorldFromCam());
-    }
     input.keyframe_id = keyframe->id;
     input.world_from_cam = keyframe->WorldFromCam();
+    // As bundle adjustment left them.
+    input.keyframe_poses = KeyframePosesLocked();
     input.camera = config_.camera;
     input.depth = pending.depth;
     input.detections = std::move(pending.detections);
@@ -132,24 +129,19 @@ void ObjectLandmarks::ProcessKeyframe(Keyframe* keyframe) {
       MapPoint* p = keyframe->points[i];
       if (!p || p->bad) continue;
       const cv::Point2f& px = keyframe->features.keypoints_undistorted[i].pt;
-      input.map_points.push_back({p->id, p->position, Eigen::Vector2d(px.x, px.y)});
+      input.map_points.push_back({p->id, p->position, Eigen::Vector2d(px.x, px.y), p->object_id()});
     }
     input.associations = objects_.Associate(keyframe->cam_from_world, config_.camera, input.detections);
   }
   const KeyframeObjectsResult result = objects_.AddKeyframe(input);
   std::lock_guard<std::mutex> lock(map_.mutex());
-  // Merges and culls first: detection_objects already names the surviving objects.
+  // Merges and culls first: detection_objects and attached already name the surviving objects.
   for (const auto& [removed, kept] : result.merged) map_.MergeObjects(removed, kept);
   for (int64_t culled : result.culled) map_.RemoveObject(culled);
   for (int64_t id : result.detection_objects) {
     if (id >= 0) map_.AddObjectObservation(keyframe, id);
   }
-  for (int64_t point_id : result.detached_points) {
-    if (MapPoint* p = map_.FindPoint(point_id)) p->object_id = -1;
-  }
-  for (const auto& [point_id, object_id] : result.attached) {
-    if (MapPoint* p = map_.FindPoint(point_id)) p->object_id = object_id;
-  }
+  for (const auto& [point_id, object_id] : result.attached) map_.SetPointObject(map_.FindPoint(point_id), object_id);
 }
 
 namespace {
@@ -157,27 +149,35 @@ constexpr size_t kMinExportedObservations = 2;
 }
 
 std::vector<ObjectData> ObjectLandmarks::ToData() const {
+  std::lock_guard<std::mutex> lock(map_.mutex());
   std::vector<ObjectData> out;
-  for (ObjectData& o : objects_.ToData())
-    if (o.observations.size() >= kMinExportedObservations) out.push_back(std::move(o));
+  for (ObjectData& o : objects_.ToData()) {
+    if (o.observations.size() < kMinExportedObservations) continue;
+    for (MapPoint* p : map_.PointsOfObject(o.id)) o.map_point_ids.push_back(p->id);
+    out.push_back(std::move(o));
+  }
   return out;
 }
 
 std::vector<ObjectRecord> ObjectLandmarks::ToRecords() const {
   std::vector<ObjectRecord> out;
-  for (ObjectRecord& o : objects_.ToRecords())
-    if (size_t(o.observations) >= kMinExportedObservations) out.push_back(std::move(o));
+  for (const ObjectData& o : ToData()) out.push_back(ToObjectRecord(o));
   return out;
 }
 
+size_t ObjectLandmarks::NumObjects() const {
+  size_t n = 0;
+  for (const Object& o : objects_.Objects()) n += size_t(o.NumKeyframes()) >= kMinExportedObservations ? 1 : 0;
+  return n;
+}
+
 void ObjectLandmarks::FinalRefine() {
-  std::vector<std::pair<int64_t, Rigid3>> poses;
-  {
+  objects_.RefineAll([this](int64_t keyframe_id) -> std::optional<Rigid3> {
     std::lock_guard<std::mutex> lock(map_.mutex());
-    for (Keyframe* kf : map_.Keyframes()) poses.emplace_back(kf->id, kf->WorldFromCam());
-  }
-  for (const auto& [id, pose] : poses) objects_.UpdateKeyframePose(id, pose);
-  objects_.RefineAll();
+    const Keyframe* kf = map_.FindKeyframe(keyframe_id);
+    if (kf == nullptr) return std::nullopt;
+    return kf->WorldFromCam();
+  });
 }
 
 }  // namespace voom

@@ -143,7 +143,7 @@ bool ObjectMap::Mergeable(const Object& a, const Object& b) const {
   return large.Contains(small.center) && EllipsoidInsideFraction(small, large) >= options_.merge_fragment_inside;
 }
 
-void ObjectMap::MergeInto(Object& a, Object& b, KeyframeObjectsResult* result) {
+void ObjectMap::MergeInto(Object& a, Object& b, KeyframeObjectsResult* result, PointOwners* owners) {
   for (const auto& o : b.observations) {
     auto same = std::find_if(a.observations.begin(), a.observations.end(),
                              [&](const ObjectObservation& x) { return x.keyframe_id == o.keyframe_id; });
@@ -153,35 +153,16 @@ void ObjectMap::MergeInto(Object& a, Object& b, KeyframeObjectsResult* result) {
       *same = o;
     }
   }
-  for (int64_t p : b.map_point_ids) {
-    a.map_point_ids.insert(p);
-    point_owner_[p] = a.id;
-    if (result) result->attached.emplace_back(p, a.id);  // the caller relabels these points
+  // b's points go with it (the caller's Map::MergeObjects moves them in the map).
+  for (auto& [point, owner] : *owners) {
+    if (owner == b.id) owner = a.id;
   }
   a.last_seen_keyframe_count = std::max(a.last_seen_keyframe_count, b.last_seen_keyframe_count);
-  if (result) {
-    result->merged.emplace_back(b.id, a.id);
-    for (auto& id : result->detection_objects) {
-      if (id == b.id) id = a.id;
-    }
-    for (auto& [point, object] : result->attached) {
-      if (object == b.id) object = a.id;
-    }
+  result->merged.emplace_back(b.id, a.id);
+  for (auto& id : result->detection_objects) {
+    if (id == b.id) id = a.id;
   }
   objects_.erase(b.id);
-}
-
-void ObjectMap::EraseObject(int64_t id, std::vector<int64_t>* detached_points) {
-  auto it = objects_.find(id);
-  if (it == objects_.end()) return;
-  for (int64_t p : it->second.map_point_ids) {
-    auto owner = point_owner_.find(p);
-    if (owner != point_owner_.end() && owner->second == id) {
-      point_owner_.erase(owner);
-      if (detached_points) detached_points->push_back(p);
-    }
-  }
-  objects_.erase(it);
 }
 
 KeyframeObjectsResult ObjectMap::AddKeyframe(const KeyframeObjectsInput& input) {
@@ -189,9 +170,14 @@ KeyframeObjectsResult ObjectMap::AddKeyframe(const KeyframeObjectsInput& input) 
   KeyframeObjectsResult result;
   const int64_t now = ++keyframe_count_;
   const PinholeCamera intrinsics = input.camera.Undistorted();
-  keyframes_[input.keyframe_id] = {input.world_from_cam, intrinsics};
-  if (!default_camera_) default_camera_ = intrinsics;
+  if (!camera_) camera_ = intrinsics;
   const Rigid3 cam_from_world = input.world_from_cam.Inverse();
+  KeyframePoses poses = input.keyframe_poses;
+  poses[input.keyframe_id] = input.world_from_cam;
+  PointOwners owners;
+  for (const auto& mp : input.map_points) {
+    if (mp.object_id >= 0) owners[mp.id] = mp.object_id;
+  }
 
   result.detection_objects.assign(input.detections.size(), -1);
   std::set<int64_t> touched;
@@ -244,7 +230,7 @@ KeyframeObjectsResult ObjectMap::AddKeyframe(const KeyframeObjectsInput& input) 
   if (options_.refine_on_keyframe) {
     for (int64_t id : touched) {
       auto it = objects_.find(id);
-      if (it != objects_.end() && RefineLocked(it->second, nullptr).refined) ++result.refined;
+      if (it != objects_.end() && RefineLocked(it->second, poses).refined) ++result.refined;
     }
   }
 
@@ -263,16 +249,16 @@ KeyframeObjectsResult ObjectMap::AddKeyframe(const KeyframeObjectsInput& input) 
       // Keep the better-established object (more keyframes; then the older one).
       const bool keep_a = a.NumKeyframes() > b.NumKeyframes() || (a.NumKeyframes() == b.NumKeyframes() && a.id < b.id);
       if (keep_a) {
-        MergeInto(a, b, &result);
+        MergeInto(a, b, &result, &owners);
       } else {
         const int64_t kept_id = b.id;
-        MergeInto(b, a, &result);
+        MergeInto(b, a, &result, &owners);
         it = objects_.find(kept_id);
         break;
       }
     }
     if (it != objects_.end() && options_.refine_on_keyframe && it->second.NumKeyframes() >= options_.refinement.min_observations) {
-      RefineLocked(it->second, nullptr);
+      RefineLocked(it->second, poses);
     }
   }
 
@@ -292,16 +278,14 @@ KeyframeObjectsResult ObjectMap::AddKeyframe(const KeyframeObjectsInput& input) 
       }
     }
     if (best < 0) continue;
-    auto owner = point_owner_.find(mp.id);
-    if (owner != point_owner_.end()) {
+    auto owner = owners.find(mp.id);
+    if (owner != owners.end()) {
       if (owner->second == best) continue;
       auto previous = objects_.find(owner->second);
       // A point stays with its object unless it is deeper inside the new one.
       if (previous != objects_.end() && previous->second.ellipsoid.NormalisedRadius(mp.position) <= best_radius) continue;
-      if (previous != objects_.end()) previous->second.map_point_ids.erase(mp.id);
     }
-    point_owner_[mp.id] = best;
-    objects_.at(best).map_point_ids.insert(mp.id);
+    owners[mp.id] = best;
     result.attached.emplace_back(mp.id, best);
   }
 
@@ -314,37 +298,33 @@ KeyframeObjectsResult ObjectMap::AddKeyframe(const KeyframeObjectsInput& input) 
     }
   }
   for (int64_t id : cull) {
-    EraseObject(id, &result.detached_points);
+    objects_.erase(id);
     result.culled.push_back(id);
     for (auto& d : result.detection_objects) {
       if (d == id) d = -1;
     }
+    // Its points are released with it (the caller's Map::RemoveObject).
+    auto& attached = result.attached;
+    attached.erase(std::remove_if(attached.begin(), attached.end(), [&](const auto& a) { return a.second == id; }),
+                   attached.end());
   }
   return result;
 }
 
-std::vector<RefinementObservation> ObjectMap::ObservationsLocked(
-    const Object& object, const std::unordered_map<int64_t, Rigid3>* poses) const {
+std::vector<RefinementObservation> ObjectMap::ObservationsLocked(const Object& object,
+                                                                const KeyframePoses& poses) const {
   std::vector<RefinementObservation> observations;
+  if (!camera_) return observations;
   for (const auto& o : object.observations) {
     if (o.truncated) continue;
-    auto kf = keyframes_.find(o.keyframe_id);
-    std::optional<Rigid3> world_from_cam;
-    if (poses) {
-      auto it = poses->find(o.keyframe_id);
-      if (it != poses->end()) world_from_cam = it->second;
-    }
-    if (!world_from_cam && kf != keyframes_.end()) world_from_cam = kf->second.world_from_cam;
-    if (!world_from_cam) continue;
-    const PinholeCamera* camera = kf != keyframes_.end() ? &kf->second.camera
-                                                         : (default_camera_ ? &*default_camera_ : nullptr);
-    if (camera == nullptr) continue;
-    observations.push_back({world_from_cam->Inverse(), *camera, o.Observed(options_.observation)});
+    auto world_from_cam = poses.find(o.keyframe_id);
+    if (world_from_cam == poses.end()) continue;
+    observations.push_back({world_from_cam->second.Inverse(), *camera_, o.Observed(options_.observation)});
   }
   return observations;
 }
 
-RefinementSummary ObjectMap::RefineLocked(Object& object, const std::unordered_map<int64_t, Rigid3>* poses) {
+RefinementSummary ObjectMap::RefineLocked(Object& object, const KeyframePoses& poses) {
   RefinementOptions refinement = options_.refinement;
   refinement.model = options_.observation;
   return RefineEllipsoid(ObservationsLocked(object, poses), &object.ellipsoid, refinement, &object.prior);
@@ -361,11 +341,9 @@ std::vector<std::pair<int64_t, RefinementSummary>> ObjectMap::RefineObjects(cons
       for (const auto& o : object.observations) keyframe_ids.insert(o.keyframe_id);
     }
   }
-  std::unordered_map<int64_t, Rigid3> poses;
-  if (lookup) {
-    for (int64_t kf : keyframe_ids) {
-      if (auto pose = lookup(kf)) poses.emplace(kf, *pose);
-    }
+  KeyframePoses poses;
+  for (int64_t kf : keyframe_ids) {
+    if (auto pose = lookup(kf)) poses.emplace(kf, *pose);
   }
   struct Job {
     int64_t id;
@@ -379,7 +357,7 @@ std::vector<std::pair<int64_t, RefinementSummary>> ObjectMap::RefineObjects(cons
     std::lock_guard<std::mutex> lock(mutex_);
     for (const auto& [id, object] : objects_) {
       if (ids && std::find(ids->begin(), ids->end(), id) == ids->end()) continue;
-      jobs.push_back({id, object.observations.size(), object.ellipsoid, object.prior, ObservationsLocked(object, &poses), {}});
+      jobs.push_back({id, object.observations.size(), object.ellipsoid, object.prior, ObservationsLocked(object, poses), {}});
     }
   }
   RefinementOptions refinement = options_.refinement;
@@ -413,19 +391,8 @@ int ObjectMap::RefineAll(const KeyframePoseLookup& lookup) {
   return refined;
 }
 
-void ObjectMap::UpdateKeyframePose(int64_t keyframe_id, const Rigid3& world_from_cam) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  auto it = keyframes_.find(keyframe_id);
-  if (it != keyframes_.end()) {
-    it->second.world_from_cam = world_from_cam;
-  } else if (default_camera_) {
-    keyframes_[keyframe_id] = {world_from_cam, *default_camera_};
-  }
-}
-
 std::vector<int64_t> ObjectMap::RemoveKeyframe(int64_t keyframe_id) {
   std::lock_guard<std::mutex> lock(mutex_);
-  keyframes_.erase(keyframe_id);
   std::vector<int64_t> removed;
   for (auto& [id, object] : objects_) {
     auto& obs = object.observations;
@@ -434,7 +401,7 @@ std::vector<int64_t> ObjectMap::RemoveKeyframe(int64_t keyframe_id) {
               obs.end());
     if (obs.empty()) removed.push_back(id);
   }
-  for (int64_t id : removed) EraseObject(id, nullptr);
+  for (int64_t id : removed) objects_.erase(id);
   return removed;
 }
 
@@ -464,12 +431,6 @@ std::vector<Object> ObjectMap::Objects() const {
   return out;
 }
 
-int64_t ObjectMap::ObjectOfPoint(int64_t point_id) const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  auto it = point_owner_.find(point_id);
-  return it == point_owner_.end() ? -1 : it->second;
-}
-
 int64_t ObjectMap::NumKeyframesAdded() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return keyframe_count_;
@@ -495,38 +456,15 @@ std::vector<ObjectData> ObjectMap::ToData() const {
       od.box = {o.box.x1, o.box.y1, o.box.x2, o.box.y2};
       d.observations.push_back(od);
     }
-    d.map_point_ids.assign(object.map_point_ids.begin(), object.map_point_ids.end());
     out.push_back(std::move(d));
   }
   return out;
 }
 
-std::vector<ObjectRecord> ObjectMap::ToRecords() const {
-  std::vector<ObjectRecord> records;
-  for (const ObjectData& d : ToData()) {
-    ObjectRecord r;
-    r.id = int(d.id);
-    r.category = d.category;
-    r.shape = "ellipsoid";
-    r.center = d.center;
-    r.axes = d.axes;
-    r.rotation = d.rotation;
-    r.observations = int(d.observations.size());
-    r.score = d.score;
-    r.map_points = d.map_point_ids;
-    records.push_back(std::move(r));
-  }
-  return records;
-}
-
-void ObjectMap::FromData(const std::vector<ObjectData>& objects, const PinholeCamera& camera,
-                         const std::vector<std::pair<int64_t, Rigid3>>& keyframes) {
+void ObjectMap::FromData(const std::vector<ObjectData>& objects, const PinholeCamera& camera) {
   std::lock_guard<std::mutex> lock(mutex_);
   objects_.clear();
-  point_owner_.clear();
-  keyframes_.clear();
-  default_camera_ = camera.Undistorted();
-  for (const auto& [id, pose] : keyframes) keyframes_[id] = {pose, *default_camera_};
+  camera_ = camera.Undistorted();
   next_id_ = 0;
   for (const ObjectData& d : objects) {
     Object o;
@@ -543,10 +481,6 @@ void ObjectMap::FromData(const std::vector<ObjectData>& objects, const PinholeCa
       obs.ellipse = Ellipse::FromAxes({od.ellipse[0], od.ellipse[1]}, od.ellipse[2], od.ellipse[3], od.ellipse[4]);
       obs.box = {od.box[0], od.box[1], od.box[2], od.box[3]};
       o.observations.push_back(obs);
-    }
-    for (int64_t p : d.map_point_ids) {
-      o.map_point_ids.insert(p);
-      point_owner_[p] = d.id;
     }
     next_id_ = std::max(next_id_, d.id + 1);
     objects_[d.id] = std::move(o);

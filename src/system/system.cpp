@@ -6,8 +6,12 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <map>
 #include <new>
+#include <set>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -347,7 +351,7 @@ std::vector<MapPointInfo> System::MapPoints() const {
     info.position = p->position;
     info.color = p->color;
     info.num_keyframes = p->observations.size();
-    info.object_id = p->object_id;
+    info.object_id = p->object_id();
     out.push_back(info);
   }
   return out;
@@ -360,13 +364,16 @@ std::vector<ObjectRecord> System::Objects() const {
 
 MapData System::ExportMap() const {
   impl_->Quiesce();
-  std::lock_guard<std::mutex> lock(impl_->map.mutex());
-  MapData data = impl_->map.ToData();
+  MapData data;
+  {
+    std::lock_guard<std::mutex> lock(impl_->map.mutex());
+    data = impl_->map.ToData();
+  }
   data.camera = impl_->config.camera;
   data.depth_map_factor = impl_->config.depth_map_factor;
   data.bf = impl_->config.bf;
   data.sequence_dir = impl_->sequence_dir;
-  if (impl_->objects) data.objects = impl_->objects->ToData();
+  if (impl_->objects) data.objects = impl_->objects->ToData();  // takes the map's lock itself
   return data;
 }
 
@@ -409,6 +416,59 @@ void SystemTestAccess::FailMappingAfterKeyframes(System& system, int keyframes, 
     if (previous) previous(kf);
     if (++*count >= keyframes) fault();
   };
+}
+
+void SystemTestAccess::BeforeEachObjectUpdate(System& system, std::function<void()> check) {
+  LocalMapper& mapper = system.impl_->mapper;
+  auto previous = mapper.after_bundle_adjustment;
+  mapper.after_bundle_adjustment = [previous, check](Keyframe* kf) {
+    check();
+    if (previous) previous(kf);
+  };
+}
+
+std::vector<std::string> SystemTestAccess::LandmarkLinkProblems(System& system) {
+  std::vector<std::string> problems;
+  if (!system.impl_->objects) return problems;
+  const std::vector<Object> objects = system.impl_->objects->object_map().Objects();
+  Map& map = system.impl_->map;
+  std::lock_guard<std::mutex> lock(map.mutex());
+  std::map<int64_t, std::set<int64_t>> linked;  // object -> live points naming it
+  for (MapPoint* p : map.Points()) {
+    if (p->object_id() >= 0) linked[p->object_id()].insert(p->id);
+  }
+  std::set<int64_t> object_ids;
+  for (const Object& o : objects) object_ids.insert(o.id);
+  for (const auto& [object, points] : linked) {
+    if (!object_ids.count(object))
+      problems.push_back(std::to_string(points.size()) + " points attached to object " + std::to_string(object) +
+                         ", which the object map does not have");
+  }
+  for (const auto& [object, points] : linked) object_ids.insert(object);
+  for (int64_t object : object_ids) {
+    std::set<int64_t> indexed;
+    for (MapPoint* p : map.PointsOfObject(object)) {
+      if (p->bad) problems.push_back("culled point " + std::to_string(p->id) + " indexed for object " + std::to_string(object));
+      indexed.insert(p->id);
+    }
+    if (indexed != linked[object])
+      problems.push_back("object " + std::to_string(object) + ": the index lists " + std::to_string(indexed.size()) +
+                         " points, " + std::to_string(linked[object].size()) + " are linked to it");
+  }
+  for (const Object& o : objects) {
+    std::set<int64_t> observers, in_graph;
+    for (const ObjectObservation& obs : o.observations) {
+      observers.insert(obs.keyframe_id);
+      if (map.FindKeyframe(obs.keyframe_id) == nullptr)
+        problems.push_back("object " + std::to_string(o.id) + " observed from culled keyframe " +
+                           std::to_string(obs.keyframe_id));
+    }
+    for (Keyframe* kf : map.KeyframesObserving(o.id)) in_graph.insert(kf->id);
+    if (observers != in_graph)
+      problems.push_back("object " + std::to_string(o.id) + ": observed from " + std::to_string(observers.size()) +
+                         " keyframes, " + std::to_string(in_graph.size()) + " in the map's object graph");
+  }
+  return problems;
 }
 
 }  // namespace voom

@@ -264,6 +264,28 @@ void CheckObjectObservationsReferLiveKeyframes(const MapData& map) {
   EXPECT_GT(observations, 5u);
 }
 
+// The point-object links in the file agree both ways: an object lists exactly the map's
+// points that name it (none that culling or fusion removed from the map).
+void CheckPointObjectLinksAgree(const MapData& map) {
+  std::map<int64_t, int64_t> point_object;
+  for (const MapPointData& p : map.points) point_object[p.id] = p.object_id;
+  size_t listed = 0;
+  std::set<int64_t> objects;
+  for (const ObjectData& object : map.objects) {
+    objects.insert(object.id);
+    for (int64_t id : object.map_point_ids) {
+      ++listed;
+      auto it = point_object.find(id);
+      ASSERT_NE(it, point_object.end()) << "object " << object.id << " lists point " << id << ", not in the map";
+      EXPECT_EQ(it->second, object.id) << "object " << object.id << " lists point " << id;
+    }
+  }
+  size_t linked = 0;
+  for (const MapPointData& p : map.points) linked += objects.count(p.object_id);
+  EXPECT_EQ(listed, linked);
+  EXPECT_GT(listed, 50u);
+}
+
 TEST(RunEndToEnd, CulledKeyframesLeaveTheObjectMap) {
   // A low redundancy threshold makes local mapping cull keyframes (200 frames: 7 made, 4 kept).
   const std::string seq = TempDir("culling_seq");
@@ -279,6 +301,7 @@ TEST(RunEndToEnd, CulledKeyframesLeaveTheObjectMap) {
   EXPECT_GT(map.objects.size(), 0u);
   CheckObservationsAreConsistent(map, 200);
   CheckObjectObservationsReferLiveKeyframes(map);
+  CheckPointObjectLinksAgree(map);
 }
 
 TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {

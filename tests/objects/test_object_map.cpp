@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
+#include "voom/io/object_file.h"
 #include "voom/objects/object_map.h"
 #include "voom/objects/refinement.h"
 #include "voom/objects/wasserstein.h"
@@ -301,6 +302,35 @@ Rigid3 KeyframePose(int k) {
   return LookAt(eye, Eigen::Vector3d(0.05, 2.3, 0.85));
 }
 
+// The point-object links the caller of ObjectMap keeps (in voom, the live Map): fed to
+// AddKeyframe's input and updated from its result, in the documented order.
+struct PointLinks {
+  std::map<int64_t, int64_t> owner;  // point id -> object id
+
+  void Label(std::vector<KeyframeMapPoint>* points) const {
+    for (KeyframeMapPoint& p : *points) {
+      auto it = owner.find(p.id);
+      p.object_id = it == owner.end() ? -1 : it->second;
+    }
+  }
+  void Apply(const KeyframeObjectsResult& result) {
+    for (const auto& [removed, kept] : result.merged) {
+      for (auto& [point, object] : owner)
+        if (object == removed) object = kept;
+    }
+    for (int64_t culled : result.culled) {
+      for (auto it = owner.begin(); it != owner.end();) it = it->second == culled ? owner.erase(it) : std::next(it);
+    }
+    for (const auto& [point, object] : result.attached) owner[point] = object;
+  }
+  std::vector<int64_t> PointsOf(int64_t object) const {
+    std::vector<int64_t> out;
+    for (const auto& [point, o] : owner)
+      if (o == object) out.push_back(point);
+    return out;
+  }
+};
+
 TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
   const PinholeCamera cam = Camera();
   const Scene scene = MakeScene();
@@ -313,6 +343,7 @@ TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
   std::map<int64_t, int> object_to_scene;
   int64_t false_positive_id = -1;
   bool false_positive_culled = false;
+  PointLinks links;
   const int keyframes = 9;
   for (int k = 0; k < keyframes; ++k) {
     const Rigid3 world_from_cam = KeyframePose(k);
@@ -320,9 +351,11 @@ TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
     KeyframeObjectsInput input;
     input.keyframe_id = 10 + k;
     input.world_from_cam = world_from_cam;
+    for (int j = 0; j < k; ++j) input.keyframe_poses[10 + j] = KeyframePose(j);
     input.camera = cam;
     input.depth = RenderDepth(scene, world_from_cam, cam);
     input.map_points = VisiblePoints(world_points, scene, world_from_cam, cam);
+    links.Label(&input.map_points);
     std::vector<int> det_scene;
     for (size_t s = 0; s < scene.objects.size(); ++s) {
       const ProjectionResult p = ProjectEllipsoid(scene.objects[s].ellipsoid, cam_from_world, cam);
@@ -354,6 +387,7 @@ TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
       }
     }
     const KeyframeObjectsResult result = map.AddKeyframe(input);
+    links.Apply(result);
     ASSERT_EQ(result.detection_objects.size(), input.detections.size());
     if (k == 0) {
       EXPECT_EQ(result.created.size(), 3u);
@@ -393,10 +427,9 @@ TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
     for (int i = 0; i < 3; ++i) EXPECT_NEAR(got[i], want[i], 0.25 * want[i] + 0.01) << "object " << object.id;
     // Attached map points: mostly the object's own surface points, no wall points.
     int own = 0, other = 0;
-    for (int64_t p : object.map_point_ids) {
+    for (int64_t p : links.PointsOf(object.id)) {
       const int tag = world_points[p - 1000].object;
       (tag == object_to_scene.at(object.id) ? own : other)++;
-      EXPECT_EQ(map.ObjectOfPoint(p), object.id);
     }
     EXPECT_GT(own, 60) << "object " << object.id;
     EXPECT_LT(other, own / 10 + 1) << "object " << object.id;
@@ -404,12 +437,13 @@ TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
               << centre_error * 100 << " cm, " << own << " own points, " << other << " others\n";
   }
 
-  // Map file and objects.json conversions round-trip.
+  // Every link names a live object (culled objects released theirs).
+  for (const auto& [point, object] : links.owner) EXPECT_TRUE(map.Find(object).has_value()) << "point " << point;
+
+  // The map file conversion round-trips (the links are the caller's: none in the data).
   const std::vector<ObjectData> data = map.ToData();
   ObjectMap loaded(options);
-  std::vector<std::pair<int64_t, Rigid3>> poses;
-  for (int k = 0; k < keyframes; ++k) poses.emplace_back(10 + k, KeyframePose(k));
-  loaded.FromData(data, cam, poses);
+  loaded.FromData(data, cam);
   const std::vector<ObjectData> again = loaded.ToData();
   ASSERT_EQ(again.size(), data.size());
   for (size_t i = 0; i < data.size(); ++i) {
@@ -417,20 +451,22 @@ TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
     EXPECT_EQ(again[i].category, data[i].category);
     EXPECT_LT((again[i].center - data[i].center).norm(), 1e-12);
     EXPECT_EQ(again[i].observations.size(), data[i].observations.size());
-    EXPECT_EQ(again[i].map_point_ids, data[i].map_point_ids);
+    EXPECT_TRUE(again[i].map_point_ids.empty());
     for (size_t j = 0; j < data[i].observations.size(); ++j) {
       for (int c = 0; c < 5; ++c) EXPECT_NEAR(again[i].observations[j].ellipse[c], data[i].observations[j].ellipse[c], 1e-9);
     }
   }
-  // A loaded map can be refined again from the stored observations and poses.
+  // A loaded map can be refined again from the stored observations and the keyframes' poses.
+  auto true_poses = [](int64_t id) -> std::optional<Rigid3> { return KeyframePose(int(id - 10)); };
   const Ellipsoid before = loaded.Find(data[0].id)->ellipsoid;
-  EXPECT_TRUE(loaded.Refine(data[0].id).refined);
+  EXPECT_TRUE(loaded.Refine(data[0].id, true_poses).refined);
   EXPECT_LT((loaded.Find(data[0].id)->ellipsoid.center - before.center).norm(), 0.01);
-  const std::vector<ObjectRecord> records = map.ToRecords();
-  ASSERT_EQ(records.size(), 3u);
-  EXPECT_EQ(records[0].shape, "ellipsoid");
-  EXPECT_EQ(records[0].observations, keyframes);
-  EXPECT_FALSE(records[0].map_points.empty());
+  // Keyframes the lookup does not know (culled meanwhile) leave their observations out.
+  EXPECT_FALSE(loaded.Refine(data[0].id, [](int64_t) { return std::optional<Rigid3>(); }).refined);
+  const ObjectRecord record = ToObjectRecord(data[0]);
+  EXPECT_EQ(record.shape, "ellipsoid");
+  EXPECT_EQ(record.id, data[0].id);
+  EXPECT_EQ(record.observations, keyframes);
 
   // RefineAll with a pose lookup (as after BA): shifting every keyframe shifts the objects.
   const Eigen::Vector3d shift(0.1, 0, 0);
@@ -446,6 +482,86 @@ TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
   }
 }
 
+// The object map keeps neither keyframe poses nor point links: AddKeyframe refines against
+// the poses in its input (as bundle adjustment left them in the map) and takes the points'
+// objects from its input (the map's links).
+TEST(ObjectMap, PosesAndPointLinksComeFromTheInput) {
+  const PinholeCamera cam = Camera();
+  const Scene scene = MakeScene();
+  const std::vector<TaggedPoint> world_points = MakeWorldPoints(scene);
+  ObjectMapOptions options = ObjectMapOptions::FromConfig(ObjectOptions());
+  options.world_up = Eigen::Vector3d::UnitZ();
+  auto input_for = [&](int k, const PointLinks& links) {
+    const Rigid3 world_from_cam = KeyframePose(k);
+    KeyframeObjectsInput input;
+    input.keyframe_id = 10 + k;
+    input.world_from_cam = world_from_cam;
+    for (int j = 0; j < k; ++j) input.keyframe_poses[10 + j] = KeyframePose(j);
+    input.camera = cam;
+    input.depth = RenderDepth(scene, world_from_cam, cam);
+    input.map_points = VisiblePoints(world_points, scene, world_from_cam, cam);
+    links.Label(&input.map_points);
+    for (const SceneObject& o : scene.objects) {
+      input.detections.push_back(DetectionOf(ProjectEllipsoid(o.ellipsoid, world_from_cam.Inverse(), cam).ellipse, o.category));
+    }
+    return input;
+  };
+  // `unlinked` is fed the same as `map`, but for the links of the last keyframe's points.
+  ObjectMap map(options), moved(options), unlinked(options);
+  PointLinks links, moved_links, unlinked_links;
+  const int keyframes = 6;
+  for (int k = 0; k + 1 < keyframes; ++k) {
+    for (auto [m, l] : {std::pair{&map, &links}, std::pair{&moved, &moved_links}, std::pair{&unlinked, &unlinked_links}}) {
+      KeyframeObjectsInput input = input_for(k, *l);
+      input.associations = m->Associate(input.world_from_cam.Inverse(), cam, input.detections);
+      l->Apply(m->AddKeyframe(input));
+    }
+  }
+  ASSERT_EQ(map.size(), 3u);
+  // The last keyframe: for `moved`, bundle adjustment shifted every keyframe (the new one too)
+  // by 10 cm; what the images show is the same.
+  const Eigen::Vector3d shift(0.1, 0, 0);
+  KeyframeObjectsInput last = input_for(keyframes - 1, links);
+  last.associations = map.Associate(last.world_from_cam.Inverse(), cam, last.detections);
+  KeyframeObjectsInput shifted = input_for(keyframes - 1, moved_links);
+  for (auto& [id, pose] : shifted.keyframe_poses) pose = Rigid3(pose.rotation(), pose.translation() + shift);
+  shifted.world_from_cam = Rigid3(shifted.world_from_cam.rotation(), shifted.world_from_cam.translation() + shift);
+  for (KeyframeMapPoint& p : shifted.map_points) p.position += shift;
+  shifted.associations = moved.Associate(shifted.world_from_cam.Inverse(), cam, shifted.detections);
+  const KeyframeObjectsResult r = map.AddKeyframe(last);
+  const KeyframeObjectsResult r_moved = moved.AddKeyframe(shifted);
+  EXPECT_EQ(r.refined, 3);
+  EXPECT_EQ(r_moved.refined, 3);
+  for (const Object& a : map.Objects()) {
+    const Object b = *moved.Find(a.id);
+    const Eigen::Vector3d moved_by = b.ellipsoid.center - a.ellipsoid.center;
+    std::cout << "[ object map ] object " << a.id << " refined against poses moved by 10 cm: moved by "
+              << moved_by.transpose() * 100 << " cm\n";
+    // With the poses (measured: 9.99 cm; the depth initialisation's prior, in the old frame,
+    // holds it back by less than 0.2 mm).
+    EXPECT_LT((moved_by - shift).norm(), 0.01) << "object " << a.id;
+  }
+  // The same keyframe with no links in the input: every point inside an object is reported,
+  // those already attached to it too; with the links, only new and moved ones.
+  KeyframeObjectsInput no_links = input_for(keyframes - 1, PointLinks{});
+  no_links.associations = last.associations;
+  const KeyframeObjectsResult r_unlinked = unlinked.AddKeyframe(no_links);
+  std::map<int64_t, int64_t> linked;  // the links `last` came with
+  for (const KeyframeMapPoint& p : last.map_points)
+    if (p.object_id >= 0) linked[p.id] = p.object_id;
+  size_t kept = 0;
+  for (const auto& [point, object] : r_unlinked.attached) {
+    auto it = linked.find(point);
+    if (it == linked.end() || it->second != object) continue;
+    ++kept;  // already attached to this object: not reported with the links
+    EXPECT_EQ(std::count(r.attached.begin(), r.attached.end(), std::pair<int64_t, int64_t>(point, object)), 0) << point;
+  }
+  std::cout << "[ object map ] last keyframe: " << r.attached.size() << " points attached with the links, "
+            << r_unlinked.attached.size() << " without (" << kept << " already attached)\n";
+  EXPECT_GT(kept, 100u);
+  EXPECT_GE(r_unlinked.attached.size(), r.attached.size() + kept);  // more: points that stay with their object
+}
+
 TEST(ObjectMap, MergesDuplicatesAndNeedsMapPointsToCreate) {
   const PinholeCamera cam = Camera();
   const Scene scene = MakeScene();
@@ -458,6 +574,7 @@ TEST(ObjectMap, MergesDuplicatesAndNeedsMapPointsToCreate) {
   KeyframeObjectsInput input;
   input.keyframe_id = 1;
   input.world_from_cam = world_from_cam;
+  for (int64_t id = 1; id <= 5; ++id) input.keyframe_poses[id] = world_from_cam;  // all from one viewpoint
   input.camera = cam;
   input.depth = RenderDepth(scene, world_from_cam, cam);
   input.map_points = VisiblePoints(world_points, scene, world_from_cam, cam);
@@ -473,6 +590,8 @@ TEST(ObjectMap, MergesDuplicatesAndNeedsMapPointsToCreate) {
   EXPECT_EQ(map.size(), 1u);
   EXPECT_EQ(r.detection_objects[0], r.detection_objects[1]);  // both point at the survivor
   EXPECT_EQ(map.Find(r.detection_objects[0])->NumKeyframes(), 1);
+  EXPECT_FALSE(r.attached.empty());
+  for (const auto& [point, object] : r.attached) EXPECT_EQ(object, r.detection_objects[0]) << "point " << point;
 
   // No map points inside the detection: no object, even with depth.
   KeyframeObjectsInput empty = input;

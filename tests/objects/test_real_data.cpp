@@ -41,6 +41,7 @@ TEST(RealData, TumObjectMapWithGroundTruthPoses) {
   ObjectMap map(ObjectMapOptions::FromConfig(config.objects));
   int keyframes = 0, associated = 0, kept_total = 0;
   int64_t point_id = 0;
+  KeyframePoses poses;  // the keyframes' poses, as a map would give them
   for (size_t i = 0; i < sequence.size(); i += 6) {
     const Rigid3* world_from_cam = NearestPose(gt, sequence.entry(i).rgb_time, 0.02);
     if (!world_from_cam) continue;
@@ -49,6 +50,8 @@ TEST(RealData, TumObjectMapWithGroundTruthPoses) {
     KeyframeObjectsInput input;
     input.keyframe_id = int64_t(i);
     input.world_from_cam = *world_from_cam;
+    poses[input.keyframe_id] = *world_from_cam;
+    input.keyframe_poses = poses;
     input.camera = camera;
     input.depth = sequence.LoadDepth(i, config.depth_map_factor);
     // Map points: a 16 px grid of depth pixels (the frontend would give ORB points).

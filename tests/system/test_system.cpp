@@ -219,6 +219,46 @@ TEST(SystemApi, ConfigErrorsComeFromTheConstructor) {
   EXPECT_THROW(System{config}, ConfigError);
 }
 
+// The map and the object map stay in agreement while keyframes, points and objects are culled
+// and objects merged: every point-object link names an object of the object map and is in the
+// map's index, and objects are observed only from live keyframes, the ones the map's object
+// graph lists. Checked before every keyframe's object update and at the end, in both
+// deterministic modes, with keyframe culling made frequent.
+TEST(SystemApi, MapAndObjectLandmarksAgreeThroughCulling) {
+  const std::string seq = test::TempDir("link_seq");
+  ASSERT_EQ(test::RunVoom("synth --out " + seq + " --preset easy --frames 120 --seed 2").exit_code, 0);
+  const DetectionFile detections = DetectionFile::Read(seq + "/detections.json");
+  for (const MappingMode mode : {MappingMode::kSequential, MappingMode::kLockstep}) {
+    SystemConfig config = SystemConfig::Load(seq + "/camera.yaml");
+    config.mapping.keyframe_redundancy = 0.2;
+    SystemOptions options;
+    options.mapping = mode;
+    System system(config, options);
+    std::vector<std::string> problems;
+    int checks = 0;
+    SystemTestAccess::BeforeEachObjectUpdate(system, [&] {
+      ++checks;
+      for (const std::string& p : SystemTestAccess::LandmarkLinkProblems(system))
+        problems.push_back("before object update " + std::to_string(checks) + ": " + p);
+    });
+    SequenceOptions run;
+    run.detections = &detections;
+    system.RunSequence(seq, run);
+    system.Shutdown();
+    for (const std::string& p : SystemTestAccess::LandmarkLinkProblems(system)) problems.push_back("at the end: " + p);
+    const auto keyframes = system.Keyframes();
+    const int64_t made = keyframes.back().id + 1;
+    size_t attached = 0;
+    for (const MapPointInfo& p : system.MapPoints()) attached += p.object_id >= 0 ? 1 : 0;
+    std::cout << "[ links ] " << made << " keyframes made, " << keyframes.size() << " kept, " << system.Objects().size()
+              << " objects, " << attached << " points attached, " << checks << " checks\n";
+    EXPECT_LT(int64_t(keyframes.size()), made) << "no keyframe was culled: the test checks little";
+    EXPECT_GT(attached, 100u);
+    EXPECT_GE(checks, 5);
+    EXPECT_TRUE(problems.empty()) << problems.size() << " problems, the first: " << problems.front();
+  }
+}
+
 // The fault runs where local mapping updates the objects, in the mapping thread when there is
 // one; whatever it throws reaches the caller at its next call as a voom::Error.
 TEST(SystemApi, AMappingThreadErrorReachesTheCaller) {

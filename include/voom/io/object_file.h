@@ -11,6 +11,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "voom/core/object_data.h"
+
 namespace voom {
 
 struct ObjectRecord {
@@ -25,6 +27,9 @@ struct ObjectRecord {
   double score = 0;
   std::vector<int64_t> map_points;
 };
+
+// The record of an estimated object (an ellipsoid) as objects.json lists it.
+ObjectRecord ToObjectRecord(const ObjectData& object);
 
 // Throws InputError naming the file and the object index.
 std::vector<ObjectRecord> ReadObjectFile(const std::string& path);

@@ -48,7 +48,10 @@ class MapPoint {
   int visible = 1, found = 1;                       // frames that could / did see it
   bool bad = false;
   MapPoint* replaced_by = nullptr;
-  int64_t object_id = -1;
+  // The object the point is attached to (-1 = none). This is the point-object link's one
+  // record: it is set through Map::SetPointObject, and the map keeps its object -> points
+  // index from it (Map::PointsOfObject); a point that leaves the map is detached.
+  int64_t object_id() const { return object_id_; }
 
   // Tracking-thread scratch.
   bool track_in_view = false;
@@ -77,7 +80,9 @@ class MapPoint {
   MapPoint* Resolve();
 
  private:
+  friend class Map;
   int num_observations_ = 0;
+  int64_t object_id_ = -1;
 };
 
 class Keyframe {
@@ -162,9 +167,16 @@ class Map {
   // Object covisibility graph (VOOM): keyframe-object observations and keyframe-keyframe
   // weights = shared objects, kept current through these calls and EraseKeyframe.
   void AddObjectObservation(Keyframe* keyframe, int64_t object_id);
-  // Object `removed` merged into `kept`: its observations move over (counts add up).
+  // Object `removed` merged into `kept`: its observations move over (counts add up), and so
+  // do its points.
   void MergeObjects(int64_t removed, int64_t kept);
+  // The object leaves the graph; its points are detached.
   void RemoveObject(int64_t object_id);
+  // Point-object links: attaches a live point to an object (-1 detaches it). ErasePoint and
+  // ReplacePoint detach the point that leaves the map.
+  void SetPointObject(MapPoint* point, int64_t object_id);
+  // Live points attached to the object, by id.
+  std::vector<MapPoint*> PointsOfObject(int64_t object_id) const;
   // Live keyframes observing the object, by id.
   std::vector<Keyframe*> KeyframesObserving(int64_t object_id) const;
   // Keyframes sharing objects with `keyframe`, most shared first (ties: older first).
@@ -185,6 +197,7 @@ class Map {
   std::map<int64_t, Keyframe*> keyframes_;
   std::map<int64_t, MapPoint*> points_;
   std::map<int64_t, std::set<Keyframe*, ById>> object_keyframes_;  // object id -> observers
+  std::map<int64_t, std::set<MapPoint*, ById>> object_points_;      // object id -> attached points
   int64_t next_point_id_ = 0;
 };
 

@@ -3,12 +3,17 @@
 // object map, coarse-to-fine guidance of tracking (map points attached to associated
 // objects offered as matches) and of mapping (keyframes that share objects join local
 // BA), and the object map's keyframe updates after bundle adjustment.
+//
+// The live Map holds what the objects share with the points: keyframe poses (the object map
+// is given them each time it refines) and the point-object links (MapPoint::object_id(),
+// changed only through the Map, which keeps the object -> points index).
 #include <map>
 #include <mutex>
 #include <vector>
 
 #include "voom/core/config.h"
 #include "voom/io/detections.h"
+#include "voom/io/object_file.h"
 #include "voom/map/map.h"
 #include "voom/objects/object_map.h"
 #include "voom/tracking/tracker.h"
@@ -40,14 +45,19 @@ class ObjectLandmarks : public ObjectGuide {
   void FinalRefine();
 
   // Exported objects: those confirmed by at least two keyframes (a single-view hypothesis
-  // that no later keyframe confirmed is not an object of the map).
+  // that no later keyframe confirmed is not an object of the map), with their map points.
+  // Map unlocked (they lock it).
   std::vector<ObjectData> ToData() const;
   std::vector<ObjectRecord> ToRecords() const;
-  size_t NumObjects() const { return ToData().size(); }
+  size_t NumObjects() const;
   size_t NumFilteredDetections() const { return filtered_; }
+  const ObjectMap& object_map() const { return objects_; }
   size_t NumRejectedDetections() const { return rejected_; }
 
  private:
+  // world_from_cam of every live keyframe, for the object map's refinement. Map locked.
+  KeyframePoses KeyframePosesLocked() const;
+
   struct Pending {
     cv::Mat depth;
     std::vector<ObjectDetection> detections;

@@ -1,12 +1,17 @@
 #pragma once
-// The object map: ellipsoid landmarks with their observations, category votes and
-// attached map points; the entry point the tracker/mapper integrate.
+// The object map: ellipsoid landmarks with their observations and category votes; the
+// entry point the tracker/mapper integrate.
 //
 // Per frame (tracking):   FilterDetections -> ObjectMap::Associate(cam_from_world, ...)
 // Per keyframe (mapping): ObjectMap::AddKeyframe(...)  (observations, creation, point
 //                         attachment, refinement of the touched objects, merging, culling)
 // After bundle adjustment: ObjectMap::RefineAll(pose lookup)
-// Saving:                 ToData() -> MapData::objects, ToRecords() -> objects.json
+// Saving:                 ToData() -> MapData::objects
+//
+// What the object map does not keep: keyframe poses and the point-object links. Both belong
+// to the caller's map (the live Map: Keyframe poses, MapPoint::object_id()). AddKeyframe takes
+// the poses and the points' current objects in its input and reports the links it makes in its
+// result; Refine / RefineAll read poses through a lookup.
 //
 // Thread safety: every public method locks one internal mutex, so the tracker may call
 // Associate while the mapper adds keyframes. AddKeyframe refines the objects it touched
@@ -27,7 +32,6 @@
 #include "voom/core/camera.h"
 #include "voom/core/config.h"
 #include "voom/core/rigid3.h"
-#include "voom/io/object_file.h"
 #include "voom/core/object_data.h"
 #include "voom/objects/association.h"
 #include "voom/objects/detection_filter.h"
@@ -58,7 +62,6 @@ struct Object {
   // depth-based estimate instead of drifting over repeated refinements.
   Ellipsoid prior;
   std::vector<ObjectObservation> observations;  // at most one per keyframe
-  std::set<int64_t> map_point_ids;
   int64_t last_seen_keyframe_count = 0;         // ObjectMap keyframe counter at the last observation
 
   // Majority vote of the observations' categories (ties: the larger summed score).
@@ -74,11 +77,19 @@ struct KeyframeMapPoint {
   int64_t id = -1;
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // world
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();     // undistorted
+  int64_t object_id = -1;                              // object it is attached to now, -1 = none
 };
+
+// world_from_cam per keyframe id.
+using KeyframePoses = std::unordered_map<int64_t, Rigid3>;
 
 struct KeyframeObjectsInput {
   int64_t keyframe_id = -1;
   Rigid3 world_from_cam;
+  // The current poses of the keyframes objects were observed from (more may be given):
+  // refinement uses these; an observation from a keyframe not listed is left out.
+  // `world_from_cam` stands for this keyframe's.
+  KeyframePoses keyframe_poses;
   PinholeCamera camera;                    // with the original distortion
   cv::Mat depth;                           // CV_32F metres, registered to the colour image; may be empty
   std::vector<ObjectDetection> detections; // from FilterDetections
@@ -86,15 +97,17 @@ struct KeyframeObjectsInput {
   std::vector<KeyframeMapPoint> map_points;
 };
 
+// What the caller applies to its map, in this order: `merged` (the removed object's
+// observations and points go to the kept one), `culled` (the object goes, its points are
+// released), then `attached`.
 struct KeyframeObjectsResult {
   std::vector<int64_t> detection_objects;               // per detection: object id after this call, or -1
   std::vector<int64_t> created;
-  std::vector<std::pair<int64_t, int64_t>> merged;      // (removed id, kept id)
+  std::vector<std::pair<int64_t, int64_t>> merged;      // (removed id, kept id), in the order made
   std::vector<int64_t> culled;
-  // (map point id, object id) whose owner is new or changed, including the points a merge
-  // moved to the surviving object.
+  // (map point id, object id): input points attached to an object, or moved to another one;
+  // every object named survives this call.
   std::vector<std::pair<int64_t, int64_t>> attached;
-  std::vector<int64_t> detached_points;                 // released by culling / re-attachment
   int refined = 0;
 };
 
@@ -146,15 +159,14 @@ class ObjectMap {
   // keyframes have passed since their last observation.
   KeyframeObjectsResult AddKeyframe(const KeyframeObjectsInput& input);
 
-  // Re-optimises one object over its observing keyframes. Poses come from `lookup` when
-  // given (after BA), else from the poses recorded by AddKeyframe / UpdateKeyframePose.
-  // The lookup is called without this map's lock held (it may take the caller's locks),
-  // and the solve runs unlocked too; an object changed meanwhile is left as it is.
-  RefinementSummary Refine(int64_t object_id, const KeyframePoseLookup& lookup = nullptr);
+  // Re-optimises one object over its observing keyframes, with their poses from `lookup`
+  // (an observation whose keyframe it does not know is left out). The lookup is called
+  // without this map's lock held (it may take the caller's locks), and the solve runs
+  // unlocked too; an object changed meanwhile is left as it is.
+  RefinementSummary Refine(int64_t object_id, const KeyframePoseLookup& lookup);
   // All objects; returns how many were refined.
-  int RefineAll(const KeyframePoseLookup& lookup = nullptr);
+  int RefineAll(const KeyframePoseLookup& lookup);
 
-  void UpdateKeyframePose(int64_t keyframe_id, const Rigid3& world_from_cam);
   // A culled keyframe: its observations are dropped (objects left without any are removed;
   // their ids are returned).
   std::vector<int64_t> RemoveKeyframe(int64_t keyframe_id);
@@ -163,44 +175,35 @@ class ObjectMap {
   std::vector<int64_t> Ids() const;
   std::optional<Object> Find(int64_t id) const;
   std::vector<Object> Objects() const;  // snapshot
-  // Object owning a map point, or -1.
-  int64_t ObjectOfPoint(int64_t point_id) const;
   int64_t NumKeyframesAdded() const;
 
-  // Map file / objects.json conversion. Observations' ellipses are undistorted,
-  // [cx, cy, a, b, theta] with semi-axes.
+  // Map file conversion. Observations' ellipses are undistorted, [cx, cy, a, b, theta] with
+  // semi-axes. map_point_ids is left empty: the links are the caller's (MapPoint::object_id()).
   std::vector<ObjectData> ToData() const;
-  std::vector<ObjectRecord> ToRecords() const;
-  // Replaces the content. `keyframes` (id, world_from_cam) and `camera` let Refine work on
-  // a loaded map; both optional.
-  void FromData(const std::vector<ObjectData>& objects, const PinholeCamera& camera,
-                const std::vector<std::pair<int64_t, Rigid3>>& keyframes = {});
+  // Replaces the content (map_point_ids are not read). `camera` lets Refine work on a loaded
+  // map.
+  void FromData(const std::vector<ObjectData>& objects, const PinholeCamera& camera);
 
  private:
-  struct KeyframeInfo {
-    Rigid3 world_from_cam;
-    PinholeCamera camera;  // undistorted intrinsics
-  };
+  // Owners of the input points while AddKeyframe runs: point id -> object id.
+  using PointOwners = std::unordered_map<int64_t, int64_t>;
 
   std::vector<ObjectProjection> VisibleObjectsLocked(const Rigid3& cam_from_world, const PinholeCamera& camera) const;
-  std::vector<RefinementObservation> ObservationsLocked(const Object& object,
-                                                       const std::unordered_map<int64_t, Rigid3>* poses) const;
-  RefinementSummary RefineLocked(Object& object, const std::unordered_map<int64_t, Rigid3>* poses);
+  std::vector<RefinementObservation> ObservationsLocked(const Object& object, const KeyframePoses& poses) const;
+  RefinementSummary RefineLocked(Object& object, const KeyframePoses& poses);
   // `ids` null: all objects.
   std::vector<std::pair<int64_t, RefinementSummary>> RefineObjects(const std::vector<int64_t>* ids,
                                                                    const KeyframePoseLookup& lookup);
   std::optional<Ellipsoid> InitializeObject(const KeyframeObjectsInput& input, const ObjectDetection& detection) const;
   bool Mergeable(const Object& a, const Object& b) const;
-  // Moves b's observations and points into a, erases b.
-  void MergeInto(Object& a, Object& b, KeyframeObjectsResult* result);
-  void EraseObject(int64_t id, std::vector<int64_t>* detached_points);
+  // Moves b's observations (and, in `owners`, its points) into a, erases b.
+  void MergeInto(Object& a, Object& b, KeyframeObjectsResult* result, PointOwners* owners);
 
   ObjectMapOptions options_;
   mutable std::mutex mutex_;
   std::map<int64_t, Object> objects_;
-  std::unordered_map<int64_t, KeyframeInfo> keyframes_;
-  std::unordered_map<int64_t, int64_t> point_owner_;
-  std::optional<PinholeCamera> default_camera_;
+  // Undistorted intrinsics of the keyframes (one camera): the first AddKeyframe's, or FromData's.
+  std::optional<PinholeCamera> camera_;
   int64_t next_id_ = 0;
   int64_t keyframe_count_ = 0;
 };
