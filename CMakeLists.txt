@@ -71,6 +71,10 @@ function(voom_module name dir)
   target_link_libraries(voom_${name} PUBLIC ${ARGN})
 endfunction()
 
+# Layers (README, "Library: voom::System"; tests/static/check_layers.py checks includes and these links): a
+# module links only modules of lower layers.
+#   0 core   1 io   2 features, objects, eval   3 map, synth   4 tracking, export, viewer
+#   5 mapping   6 system   7 the voom binary (src/cli), the Python module, examples/
 voom_module(core src/core Eigen3::Eigen opencv_core spdlog::spdlog Threads::Threads)
 if(VOOM_SANITIZE)
   # The installed static libraries of a sanitizer build need the sanitizer runtime: a consumer
@@ -81,9 +85,9 @@ voom_module(io src/io voom_core opencv_imgcodecs opencv_imgproc nlohmann_json::n
 voom_module(eval src/eval voom_io)
 voom_module(objects src/objects voom_io Ceres::ceres)
 voom_module(features src/features voom_core opencv_features2d opencv_imgproc)
-voom_module(map src/map voom_features voom_objects voom_io)
+voom_module(map src/map voom_features)
 voom_module(tracking src/tracking voom_map Ceres::ceres opencv_calib3d)
-voom_module(mapping src/mapping voom_map voom_tracking Ceres::ceres)
+voom_module(mapping src/mapping voom_map voom_tracking voom_objects voom_io Ceres::ceres)
 # Private headers of a module stay in src/<module>/ and are included as "<module>/x.h":
 # the optimisers' Ceres residuals (src/tracking/reprojection_residuals.h) are shared by
 # tracking's pose optimiser and mapping's local BA.
@@ -95,8 +99,8 @@ voom_module(synth src/synth voom_objects voom_io opencv_imgproc)
 voom_module(system src/system voom_mapping voom_io)
 target_include_directories(voom_system PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/system)
 
-voom_module(export export voom_map)
-voom_module(viewer viewer voom_map)
+voom_module(export export voom_map voom_objects voom_io)
+voom_module(viewer viewer voom_map voom_io)
 # Heavy libraries stay inside their module: PCL / OctoMap / Open3D in export/,
 # EGL / OpenGL in viewer/ (see export/CMakeLists.txt and viewer/CMakeLists.txt).
 include(export/CMakeLists.txt)

@@ -100,3 +100,14 @@ if(VOOM_PYTHON_BUILT)
   set_tests_properties(python.pytest PROPERTIES TIMEOUT 300
     ENVIRONMENT "PYTHONPATH=${VOOM_PYTHON_BUILD_DIR};PYTHONDONTWRITEBYTECODE=1;VOOM_BINARY=$<TARGET_FILE:voom>;VOOM_DATA_DIR=${VOOM_DATA_DIR_DEFAULT}")
 endif()
+
+# Static checks of the source tree (tests/static/, a fraction of a second each): no module
+# includes or links a module of its own or a higher layer (README, "Library: voom::System"), and libraries
+# kept behind one module stay there; every configuration key is read by the code.
+find_program(VOOM_STATIC_CHECK_PYTHON NAMES python3)
+if(VOOM_STATIC_CHECK_PYTHON)
+  add_test(NAME static.ModuleLayering
+    COMMAND ${VOOM_STATIC_CHECK_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/static/check_layers.py ${PROJECT_SOURCE_DIR})
+  add_test(NAME static.EveryConfigKeyIsRead
+    COMMAND ${VOOM_STATIC_CHECK_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/static/check_config_keys.py ${PROJECT_SOURCE_DIR})
+endif()
