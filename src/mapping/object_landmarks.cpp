@@ -1,7 +1,6 @@
 #include "voom/mapping/object_landmarks.h"
 
 #include <algorithm>
-#include <set>
 
 // Lock order: Map::mutex() before the object map's own lock, never the reverse.
 

@@ -331,6 +331,22 @@ struct PointLinks {
   }
 };
 
+// Keyframe k of the walk (id 10 + k) as a map would give it: the poses of the keyframes
+// before it, depth, the visible map points with their links; no detections yet.
+KeyframeObjectsInput WalkKeyframe(int k, const Scene& scene, const std::vector<TaggedPoint>& world_points,
+                                  const PinholeCamera& cam, const PointLinks& links) {
+  const Rigid3 world_from_cam = KeyframePose(k);
+  KeyframeObjectsInput input;
+  input.keyframe_id = 10 + k;
+  input.world_from_cam = world_from_cam;
+  for (int j = 0; j < k; ++j) input.keyframe_poses[10 + j] = KeyframePose(j);
+  input.camera = cam;
+  input.depth = RenderDepth(scene, world_from_cam, cam);
+  input.map_points = VisiblePoints(world_points, scene, world_from_cam, cam);
+  links.Label(&input.map_points);
+  return input;
+}
+
 TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
   const PinholeCamera cam = Camera();
   const Scene scene = MakeScene();
@@ -346,16 +362,8 @@ TEST(ObjectMap, BuildsTheSceneFromKeyframes) {
   PointLinks links;
   const int keyframes = 9;
   for (int k = 0; k < keyframes; ++k) {
-    const Rigid3 world_from_cam = KeyframePose(k);
-    const Rigid3 cam_from_world = world_from_cam.Inverse();
-    KeyframeObjectsInput input;
-    input.keyframe_id = 10 + k;
-    input.world_from_cam = world_from_cam;
-    for (int j = 0; j < k; ++j) input.keyframe_poses[10 + j] = KeyframePose(j);
-    input.camera = cam;
-    input.depth = RenderDepth(scene, world_from_cam, cam);
-    input.map_points = VisiblePoints(world_points, scene, world_from_cam, cam);
-    links.Label(&input.map_points);
+    const Rigid3 cam_from_world = KeyframePose(k).Inverse();
+    KeyframeObjectsInput input = WalkKeyframe(k, scene, world_points, cam, links);
     std::vector<int> det_scene;
     for (size_t s = 0; s < scene.objects.size(); ++s) {
       const ProjectionResult p = ProjectEllipsoid(scene.objects[s].ellipsoid, cam_from_world, cam);
@@ -492,17 +500,9 @@ TEST(ObjectMap, PosesAndPointLinksComeFromTheInput) {
   ObjectMapOptions options = ObjectMapOptions::FromConfig(ObjectOptions());
   options.world_up = Eigen::Vector3d::UnitZ();
   auto input_for = [&](int k, const PointLinks& links) {
-    const Rigid3 world_from_cam = KeyframePose(k);
-    KeyframeObjectsInput input;
-    input.keyframe_id = 10 + k;
-    input.world_from_cam = world_from_cam;
-    for (int j = 0; j < k; ++j) input.keyframe_poses[10 + j] = KeyframePose(j);
-    input.camera = cam;
-    input.depth = RenderDepth(scene, world_from_cam, cam);
-    input.map_points = VisiblePoints(world_points, scene, world_from_cam, cam);
-    links.Label(&input.map_points);
+    KeyframeObjectsInput input = WalkKeyframe(k, scene, world_points, cam, links);
     for (const SceneObject& o : scene.objects) {
-      input.detections.push_back(DetectionOf(ProjectEllipsoid(o.ellipsoid, world_from_cam.Inverse(), cam).ellipse, o.category));
+      input.detections.push_back(DetectionOf(ProjectEllipsoid(o.ellipsoid, KeyframePose(k).Inverse(), cam).ellipse, o.category));
     }
     return input;
   };
