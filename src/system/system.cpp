@@ -6,8 +6,12 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <map>
 #include <new>
+#include <set>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -58,20 +62,6 @@ void CheckDetection(const Detection& d, const std::string& where) {
 
 }  // namespace
 
-const char* ToString(TrackState state) {
-  switch (state) {
-    case TrackState::kNotInitialised:
-      return "not_initialised";
-    case TrackState::kOk:
-      return "ok";
-    case TrackState::kRelocalised:
-      return "relocalised";
-    case TrackState::kLost:
-      return "lost";
-  }
-  return "unknown";
-}
-
 namespace {
 MapperSchedule ScheduleOf(MappingMode mode) {
   switch (mode) {
@@ -86,15 +76,15 @@ struct System::Impl {
   Impl(SystemConfig checked, const SystemOptions& options)
       : config(std::move(checked)), mode(options.mapping), sequence_dir(options.sequence_dir),
         tracker(config, map, timer), mapper(config, map, timer, ScheduleOf(mode)) {
-    tracker.SetKeyFrameSink(&mapper);
+    tracker.SetKeyframeSink(&mapper);
     if (options.objects) {
       objects = std::make_unique<ObjectLandmarks>(config, map);
       tracker.SetObjectGuide(objects.get());
-      mapper.extra_ba_keyframes = [this](KeyFrame* kf) { return objects->ObjectCovisibleKeyFrames(kf); };
-      mapper.on_keyframe_culled = [this](KeyFrame* kf) { objects->OnKeyFrameCulled(kf); };
-      mapper.after_bundle_adjustment = [this](KeyFrame* kf) {
+      mapper.extra_ba_keyframes = [this](Keyframe* kf) { return objects->ObjectCovisibleKeyframes(kf); };
+      mapper.on_keyframe_culled = [this](Keyframe* kf) { objects->OnKeyframeCulled(kf); };
+      mapper.after_bundle_adjustment = [this](Keyframe* kf) {
         const auto start = std::chrono::steady_clock::now();
-        objects->ProcessKeyFrame(kf);
+        objects->ProcessKeyframe(kf);
         timer.Add("objects", MillisecondsSince(start));
       };
     }
@@ -137,28 +127,20 @@ struct System::Impl {
         timer.Add("mapping_wait", MillisecondsSince(start));
       }
       if (objects) objects->SetFrameDetections(input.detections);
-      const TrackingState state = tracker.Track(input.timestamp, input.color, input.depth, input.rgb_path,
-                                                input.depth_path, std::move(input.features), input.extraction_ms,
-                                                input.depth_timestamp);
+      last_state = tracker.Track(input.timestamp, input.color, input.depth, input.rgb_path, input.depth_path,
+                                 std::move(input.features), input.extraction_ms, input.depth_timestamp);
       ++stats.frames;
-      switch (state) {
-        case TrackingState::kOk:
+      switch (last_state) {
+        case TrackState::kRelocalised:
+          ++stats.relocalised;
           ++stats.tracked;
-          if (tracker.JustRelocalised()) {
-            ++stats.relocalised;
-            last_state = TrackState::kRelocalised;
-          } else {
-            last_state = TrackState::kOk;
-          }
           break;
-        case TrackingState::kNotInitialised:
-          ++stats.lost;
-          last_state = TrackState::kNotInitialised;
+        case TrackState::kOk:
+          ++stats.tracked;
           break;
-        case TrackingState::kLost:
-        default:
+        case TrackState::kNotInitialised:
+        case TrackState::kLost:
           ++stats.lost;
-          last_state = TrackState::kLost;
           break;
       }
       return last_state;
@@ -338,7 +320,7 @@ std::vector<StampedPose> System::KeyframeTrajectory() const {
   impl_->Quiesce();
   std::lock_guard<std::mutex> lock(impl_->map.mutex());
   std::vector<StampedPose> out;
-  for (KeyFrame* kf : impl_->map.KeyFrames()) out.push_back({kf->timestamp, kf->WorldFromCam()});
+  for (Keyframe* kf : impl_->map.Keyframes()) out.push_back({kf->timestamp, kf->WorldFromCam()});
   return out;
 }
 
@@ -346,7 +328,7 @@ std::vector<KeyframeInfo> System::Keyframes() const {
   impl_->Quiesce();
   std::lock_guard<std::mutex> lock(impl_->map.mutex());
   std::vector<KeyframeInfo> out;
-  for (KeyFrame* kf : impl_->map.KeyFrames()) {
+  for (Keyframe* kf : impl_->map.Keyframes()) {
     KeyframeInfo info;
     info.id = kf->id;
     info.timestamp = kf->timestamp;
@@ -369,7 +351,7 @@ std::vector<MapPointInfo> System::MapPoints() const {
     info.position = p->position;
     info.color = p->color;
     info.num_keyframes = p->observations.size();
-    info.object_id = p->object_id;
+    info.object_id = p->object_id();
     out.push_back(info);
   }
   return out;
@@ -382,13 +364,16 @@ std::vector<ObjectRecord> System::Objects() const {
 
 MapData System::ExportMap() const {
   impl_->Quiesce();
-  std::lock_guard<std::mutex> lock(impl_->map.mutex());
-  MapData data = impl_->map.ToData();
+  MapData data;
+  {
+    std::lock_guard<std::mutex> lock(impl_->map.mutex());
+    data = impl_->map.ToData();
+  }
   data.camera = impl_->config.camera;
   data.depth_map_factor = impl_->config.depth_map_factor;
   data.bf = impl_->config.bf;
   data.sequence_dir = impl_->sequence_dir;
-  if (impl_->objects) data.objects = impl_->objects->ToData();
+  if (impl_->objects) data.objects = impl_->objects->ToData();  // takes the map's lock itself
   return data;
 }
 
@@ -401,7 +386,7 @@ RunStats System::Stats() const {
   RunStats s = impl_->stats;
   {
     std::lock_guard<std::mutex> lock(impl_->map.mutex());
-    s.keyframes = impl_->map.NumKeyFrames();
+    s.keyframes = impl_->map.NumKeyframes();
     s.map_points = impl_->map.NumPoints();
   }
   s.relocalised = impl_->tracker.num_relocalisations();
@@ -427,10 +412,63 @@ void SystemTestAccess::FailMappingAfterKeyframes(System& system, int keyframes, 
   LocalMapper& mapper = system.impl_->mapper;
   auto previous = mapper.after_bundle_adjustment;
   auto count = std::make_shared<int>(0);
-  mapper.after_bundle_adjustment = [previous, count, keyframes, fault](KeyFrame* kf) {
+  mapper.after_bundle_adjustment = [previous, count, keyframes, fault](Keyframe* kf) {
     if (previous) previous(kf);
     if (++*count >= keyframes) fault();
   };
+}
+
+void SystemTestAccess::BeforeEachObjectUpdate(System& system, std::function<void()> check) {
+  LocalMapper& mapper = system.impl_->mapper;
+  auto previous = mapper.after_bundle_adjustment;
+  mapper.after_bundle_adjustment = [previous, check](Keyframe* kf) {
+    check();
+    if (previous) previous(kf);
+  };
+}
+
+std::vector<std::string> SystemTestAccess::LandmarkLinkProblems(System& system) {
+  std::vector<std::string> problems;
+  if (!system.impl_->objects) return problems;
+  const std::vector<Object> objects = system.impl_->objects->object_map().Objects();
+  Map& map = system.impl_->map;
+  std::lock_guard<std::mutex> lock(map.mutex());
+  std::map<int64_t, std::set<int64_t>> linked;  // object -> live points naming it
+  for (MapPoint* p : map.Points()) {
+    if (p->object_id() >= 0) linked[p->object_id()].insert(p->id);
+  }
+  std::set<int64_t> object_ids;
+  for (const Object& o : objects) object_ids.insert(o.id);
+  for (const auto& [object, points] : linked) {
+    if (!object_ids.count(object))
+      problems.push_back(std::to_string(points.size()) + " points attached to object " + std::to_string(object) +
+                         ", which the object map does not have");
+  }
+  for (const auto& [object, points] : linked) object_ids.insert(object);
+  for (int64_t object : object_ids) {
+    std::set<int64_t> indexed;
+    for (MapPoint* p : map.PointsOfObject(object)) {
+      if (p->bad) problems.push_back("culled point " + std::to_string(p->id) + " indexed for object " + std::to_string(object));
+      indexed.insert(p->id);
+    }
+    if (indexed != linked[object])
+      problems.push_back("object " + std::to_string(object) + ": the index lists " + std::to_string(indexed.size()) +
+                         " points, " + std::to_string(linked[object].size()) + " are linked to it");
+  }
+  for (const Object& o : objects) {
+    std::set<int64_t> observers, in_graph;
+    for (const ObjectObservation& obs : o.observations) {
+      observers.insert(obs.keyframe_id);
+      if (map.FindKeyframe(obs.keyframe_id) == nullptr)
+        problems.push_back("object " + std::to_string(o.id) + " observed from culled keyframe " +
+                           std::to_string(obs.keyframe_id));
+    }
+    for (Keyframe* kf : map.KeyframesObserving(o.id)) in_graph.insert(kf->id);
+    if (observers != in_graph)
+      problems.push_back("object " + std::to_string(o.id) + ": observed from " + std::to_string(observers.size()) +
+                         " keyframes, " + std::to_string(in_graph.size()) + " in the map's object graph");
+  }
+  return problems;
 }
 
 }  // namespace voom

@@ -3,12 +3,17 @@
 // object map, coarse-to-fine guidance of tracking (map points attached to associated
 // objects offered as matches) and of mapping (keyframes that share objects join local
 // BA), and the object map's keyframe updates after bundle adjustment.
+//
+// The live Map holds what the objects share with the points: keyframe poses (the object map
+// is given them each time it refines) and the point-object links (MapPoint::object_id(),
+// changed only through the Map, which keeps the object -> points index).
 #include <map>
 #include <mutex>
 #include <vector>
 
 #include "voom/core/config.h"
 #include "voom/io/detections.h"
+#include "voom/io/object_file.h"
 #include "voom/map/map.h"
 #include "voom/objects/object_map.h"
 #include "voom/tracking/tracker.h"
@@ -26,28 +31,33 @@ class ObjectLandmarks : public ObjectGuide {
 
   // ObjectGuide (called by the tracker with the map locked).
   std::vector<ObjectPointCandidates> CandidatesFor(const Frame& frame) override;
-  void OnKeyFrame(KeyFrame* keyframe, const Frame& frame) override;
+  void OnKeyframe(Keyframe* keyframe, const Frame& frame) override;
 
   // Local-mapping hooks. Map locked: earlier keyframes that share objects with `keyframe`.
-  std::vector<KeyFrame*> ObjectCovisibleKeyFrames(KeyFrame* keyframe);
+  std::vector<Keyframe*> ObjectCovisibleKeyframes(Keyframe* keyframe);
   // Map unlocked: adds the keyframe's detections to the object map (after local BA, so the
   // observations use the optimised poses).
-  void ProcessKeyFrame(KeyFrame* keyframe);
+  void ProcessKeyframe(Keyframe* keyframe);
   // A culled keyframe leaves the object map: its observations are dropped (objects left
   // with none are removed), so no object is refined against its stale pose. Map locked.
-  void OnKeyFrameCulled(KeyFrame* keyframe);
+  void OnKeyframeCulled(Keyframe* keyframe);
   // Re-optimises every object against the final keyframe poses.
   void FinalRefine();
 
   // Exported objects: those confirmed by at least two keyframes (a single-view hypothesis
-  // that no later keyframe confirmed is not an object of the map).
+  // that no later keyframe confirmed is not an object of the map), with their map points.
+  // Map unlocked (they lock it).
   std::vector<ObjectData> ToData() const;
   std::vector<ObjectRecord> ToRecords() const;
-  size_t NumObjects() const { return ToData().size(); }
+  size_t NumObjects() const;
   size_t NumFilteredDetections() const { return filtered_; }
+  const ObjectMap& object_map() const { return objects_; }
   size_t NumRejectedDetections() const { return rejected_; }
 
  private:
+  // world_from_cam of every live keyframe, for the object map's refinement. Map locked.
+  KeyframePoses KeyframePosesLocked() const;
+
   struct Pending {
     cv::Mat depth;
     std::vector<ObjectDetection> detections;
