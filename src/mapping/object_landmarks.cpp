@@ -1,14 +1,13 @@
 #include "voom/mapping/object_landmarks.h"
 
 #include <algorithm>
-#include <set>
 
 // Lock order: Map::mutex() before the object map's own lock, never the reverse.
 
 namespace voom {
 
 namespace {
-constexpr size_t kMaxObjectCovisibleKeyFrames = 5;
+constexpr size_t kMaxObjectCovisibleKeyframes = 5;
 }
 
 ObjectLandmarks::ObjectLandmarks(const SystemConfig& config, Map& map)
@@ -32,25 +31,22 @@ std::vector<ObjectPointCandidates> ObjectLandmarks::CandidatesFor(const Frame& f
   const auto associations = objects_.Associate(frame.cam_from_world, config_.camera, frame_detections_);
   for (size_t d = 0; d < associations.size(); ++d) {
     if (associations[d] < 0) continue;
-    const auto object = objects_.Find(associations[d]);
-    if (!object || object->map_point_ids.empty()) continue;
-    const Box& box = frame_detections_[d].box;
     ObjectPointCandidates set;
+    set.points = map_.PointsOfObject(associations[d]);
+    if (set.points.empty()) continue;
+    const Box& box = frame_detections_[d].box;
     const Eigen::Vector2d c = box.Center();
     const float radius = float(0.5 * std::max(box.Width(), box.Height()));
     for (int i : frame.features.FeaturesInArea(float(c.x()), float(c.y()), radius)) {
       const cv::Point2f& p = frame.features.keypoints_undistorted[size_t(i)].pt;
       if (box.Contains({p.x, p.y})) set.keypoint_indices.push_back(i);
     }
-    for (int64_t id : object->map_point_ids) {
-      if (MapPoint* p = map_.FindPoint(id)) set.points.push_back(p);
-    }
-    if (!set.keypoint_indices.empty() && !set.points.empty()) out.push_back(std::move(set));
+    if (!set.keypoint_indices.empty()) out.push_back(std::move(set));
   }
   return out;
 }
 
-void ObjectLandmarks::OnKeyFrame(KeyFrame* keyframe, const Frame& frame) {
+void ObjectLandmarks::OnKeyframe(Keyframe* keyframe, const Frame& frame) {
   if (frame_detections_.empty()) return;
   Pending pending;
   pending.depth = frame.depth.clone();
@@ -60,11 +56,11 @@ void ObjectLandmarks::OnKeyFrame(KeyFrame* keyframe, const Frame& frame) {
   pending_[keyframe->id] = std::move(pending);
 }
 
-std::vector<KeyFrame*> ObjectLandmarks::ObjectCovisibleKeyFrames(KeyFrame* keyframe) {
+std::vector<Keyframe*> ObjectLandmarks::ObjectCovisibleKeyframes(Keyframe* keyframe) {
   if (!guide_mapping_) return {};
   // The map's object graph, plus the objects the keyframe's detections were associated with
-  // in tracking: BA runs before ProcessKeyFrame adds its observations to the graph.
-  std::map<KeyFrame*, int, ById> shared(keyframe->object_connections.begin(), keyframe->object_connections.end());
+  // in tracking: BA runs before ProcessKeyframe adds its observations to the graph.
+  std::map<Keyframe*, int, ById> shared(keyframe->object_connections.begin(), keyframe->object_connections.end());
   std::vector<int64_t> pending_objects;
   {
     std::lock_guard<std::mutex> lock(pending_mutex_);
@@ -75,38 +71,40 @@ std::vector<KeyFrame*> ObjectLandmarks::ObjectCovisibleKeyFrames(KeyFrame* keyfr
   pending_objects.erase(std::unique(pending_objects.begin(), pending_objects.end()), pending_objects.end());
   for (int64_t id : pending_objects) {
     if (id < 0 || keyframe->objects.count(id)) continue;
-    for (KeyFrame* kf : map_.KeyFramesObserving(id)) shared[kf]++;
+    for (Keyframe* kf : map_.KeyframesObserving(id)) shared[kf]++;
   }
   // Ranked by shared objects; the point-covisible keyframes are already in the window.
-  std::vector<std::pair<int, KeyFrame*>> ranked;
+  std::vector<std::pair<int, Keyframe*>> ranked;
   for (const auto& [kf, n] : shared) {
     if (kf == keyframe || kf->bad || keyframe->connections.count(kf)) continue;
     ranked.emplace_back(n, kf);
   }
   std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  std::vector<KeyFrame*> out;
+  std::vector<Keyframe*> out;
   for (const auto& [n, kf] : ranked) {
-    if (out.size() >= kMaxObjectCovisibleKeyFrames) break;
+    if (out.size() >= kMaxObjectCovisibleKeyframes) break;
     out.push_back(kf);
   }
   return out;
 }
 
-void ObjectLandmarks::OnKeyFrameCulled(KeyFrame* keyframe) {
+void ObjectLandmarks::OnKeyframeCulled(Keyframe* keyframe) {
   {
     std::lock_guard<std::mutex> lock(pending_mutex_);
     pending_.erase(keyframe->id);
   }
-  // Map::EraseKeyFrame already took the keyframe out of the object graph.
-  const std::vector<int64_t> removed = objects_.RemoveKeyframe(keyframe->id);
-  if (removed.empty()) return;
-  const std::set<int64_t> gone(removed.begin(), removed.end());
-  for (int64_t id : removed) map_.RemoveObject(id);
-  for (MapPoint* p : map_.Points())
-    if (gone.count(p->object_id)) p->object_id = -1;
+  // Map::EraseKeyframe already took the keyframe out of the object graph; objects left
+  // without observations leave the map with their points' links.
+  for (int64_t id : objects_.RemoveKeyframe(keyframe->id)) map_.RemoveObject(id);
 }
 
-void ObjectLandmarks::ProcessKeyFrame(KeyFrame* keyframe) {
+KeyframePoses ObjectLandmarks::KeyframePosesLocked() const {
+  KeyframePoses poses;
+  for (Keyframe* kf : map_.Keyframes()) poses.emplace(kf->id, kf->WorldFromCam());
+  return poses;
+}
+
+void ObjectLandmarks::ProcessKeyframe(Keyframe* keyframe) {
   Pending pending;
   {
     std::lock_guard<std::mutex> lock(pending_mutex_);
@@ -119,12 +117,10 @@ void ObjectLandmarks::ProcessKeyFrame(KeyFrame* keyframe) {
   {
     std::lock_guard<std::mutex> lock(map_.mutex());
     if (keyframe->bad) return;
-    // Keyframe poses moved in bundle adjustment: keep the object map's copies current.
-    for (KeyFrame* kf : map_.KeyFrames()) {
-      if (!kf->objects.empty()) objects_.UpdateKeyframePose(kf->id, kf->WorldFromCam());
-    }
     input.keyframe_id = keyframe->id;
     input.world_from_cam = keyframe->WorldFromCam();
+    // As bundle adjustment left them.
+    input.keyframe_poses = KeyframePosesLocked();
     input.camera = config_.camera;
     input.depth = pending.depth;
     input.detections = std::move(pending.detections);
@@ -132,24 +128,19 @@ void ObjectLandmarks::ProcessKeyFrame(KeyFrame* keyframe) {
       MapPoint* p = keyframe->points[i];
       if (!p || p->bad) continue;
       const cv::Point2f& px = keyframe->features.keypoints_undistorted[i].pt;
-      input.map_points.push_back({p->id, p->position, Eigen::Vector2d(px.x, px.y)});
+      input.map_points.push_back({p->id, p->position, Eigen::Vector2d(px.x, px.y), p->object_id()});
     }
     input.associations = objects_.Associate(keyframe->cam_from_world, config_.camera, input.detections);
   }
   const KeyframeObjectsResult result = objects_.AddKeyframe(input);
   std::lock_guard<std::mutex> lock(map_.mutex());
-  // Merges and culls first: detection_objects already names the surviving objects.
+  // Merges and culls first: detection_objects and attached already name the surviving objects.
   for (const auto& [removed, kept] : result.merged) map_.MergeObjects(removed, kept);
   for (int64_t culled : result.culled) map_.RemoveObject(culled);
   for (int64_t id : result.detection_objects) {
     if (id >= 0) map_.AddObjectObservation(keyframe, id);
   }
-  for (int64_t point_id : result.detached_points) {
-    if (MapPoint* p = map_.FindPoint(point_id)) p->object_id = -1;
-  }
-  for (const auto& [point_id, object_id] : result.attached) {
-    if (MapPoint* p = map_.FindPoint(point_id)) p->object_id = object_id;
-  }
+  for (const auto& [point_id, object_id] : result.attached) map_.SetPointObject(map_.FindPoint(point_id), object_id);
 }
 
 namespace {
@@ -157,27 +148,35 @@ constexpr size_t kMinExportedObservations = 2;
 }
 
 std::vector<ObjectData> ObjectLandmarks::ToData() const {
+  std::lock_guard<std::mutex> lock(map_.mutex());
   std::vector<ObjectData> out;
-  for (ObjectData& o : objects_.ToData())
-    if (o.observations.size() >= kMinExportedObservations) out.push_back(std::move(o));
+  for (ObjectData& o : objects_.ToData()) {
+    if (o.observations.size() < kMinExportedObservations) continue;
+    for (MapPoint* p : map_.PointsOfObject(o.id)) o.map_point_ids.push_back(p->id);
+    out.push_back(std::move(o));
+  }
   return out;
 }
 
 std::vector<ObjectRecord> ObjectLandmarks::ToRecords() const {
   std::vector<ObjectRecord> out;
-  for (ObjectRecord& o : objects_.ToRecords())
-    if (size_t(o.observations) >= kMinExportedObservations) out.push_back(std::move(o));
+  for (const ObjectData& o : ToData()) out.push_back(ToObjectRecord(o));
   return out;
 }
 
+size_t ObjectLandmarks::NumObjects() const {
+  size_t n = 0;
+  for (const Object& o : objects_.Objects()) n += size_t(o.NumKeyframes()) >= kMinExportedObservations ? 1 : 0;
+  return n;
+}
+
 void ObjectLandmarks::FinalRefine() {
-  std::vector<std::pair<int64_t, Rigid3>> poses;
-  {
+  objects_.RefineAll([this](int64_t keyframe_id) -> std::optional<Rigid3> {
     std::lock_guard<std::mutex> lock(map_.mutex());
-    for (KeyFrame* kf : map_.KeyFrames()) poses.emplace_back(kf->id, kf->WorldFromCam());
-  }
-  for (const auto& [id, pose] : poses) objects_.UpdateKeyframePose(id, pose);
-  objects_.RefineAll();
+    const Keyframe* kf = map_.FindKeyframe(keyframe_id);
+    if (kf == nullptr) return std::nullopt;
+    return kf->WorldFromCam();
+  });
 }
 
 }  // namespace voom

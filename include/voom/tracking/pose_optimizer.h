@@ -15,7 +15,7 @@
 // equal the previous round's is not re-solved (its result would be identical).
 // Implementation: Ceres LM, DENSE_NORMAL_CHOLESKY, one thread, analytic Jacobians, the pose as a
 // left so(3) x R^3 increment, all matches in one residual block folded into 7 rows with the same
-// cost, gradient and Gauss-Newton matrix (see reprojection_residuals.h). Cost here: ~0.26 ms CPU
+// cost, gradient and Gauss-Newton matrix (see src/tracking/reprojection_residuals.h). Cost here: ~0.26 ms CPU
 // for 300 matches, ~0.5 ms for 600 (tests/tracking/test_pose_optimizer.cpp, Timing; 0.5 / 1.1 ms
 // with the full rows).
 #include <vector>
