@@ -120,7 +120,8 @@ def check_links(root, problems, graph):
                 module, deps = words[0], words[2:]
             else:
                 target = words[0]
-                module = {"voom": "cli", "voom_python": "python"}.get(target, target[len("voom_"):])
+                # The two executables (voom, and voom-export that it execs) are the CLI.
+                module = {"voom": "cli", "voom-export": "cli", "voom_python": "python"}.get(target, target[len("voom_"):])
                 deps = words[1:]
                 if not target.startswith("voom") or module not in LAYERS:
                     continue
