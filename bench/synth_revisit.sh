@@ -5,11 +5,12 @@
 #
 #   bench/synth_revisit.sh [--seeds 1,2,3,4,5] [--modes points,odometry,mapping,A,full]
 #                          [--frames N] [--kinds plain,starved] [--with-real] [--out DIR]
-#                          [--table-only] [-- voom run args]
+#                          [--perturb K=V1,V2,...] [--table-only] [-- voom run args]
 #
 # Sequences go to OUT/seq/revisit_sN and OUT/seq/revisit_starved_sN (kept when present, so
 # a second call only reruns the bench); the runs to OUT/runs (real_table.sh's layout, one
-# run per sequence and mode, --perturb none). --with-real adds the real sequences of
+# run per sequence and mode, or one per value of --perturb, e.g.
+# ORBextractor.nFeatures=900,950,1000,1050,1100,1150: single runs are chaotic). --with-real adds the real sequences of
 # $VOOM_DATA_DIR (otherwise they are skipped). Prints and writes OUT/revisit_table.md:
 # per kind and mode the ATE RMSE (all frames, voom eval) and the revisit error (RMSE of the
 # positions of t >= 21 s, back on phase A's loop, with the estimate aligned on phase A's
@@ -24,6 +25,7 @@ FRAMES=""
 WITH_REAL=0
 TABLE_ONLY=0
 OUT=""
+PERTURB="none"
 EXTRA=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -34,6 +36,7 @@ while [[ $# -gt 0 ]]; do
     --with-real) WITH_REAL=1; shift ;;
     --table-only) TABLE_ONLY=1; shift ;;
     --out) OUT="$2"; shift 2 ;;
+    --perturb) PERTURB="$2"; shift 2 ;;
     -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --) shift; EXTRA=("$@"); break ;;
     *) echo "synth_revisit: unknown option $1" >&2; exit 2 ;;
@@ -66,7 +69,7 @@ if [[ $TABLE_ONLY -eq 0 ]]; then
   [[ $WITH_REAL -eq 1 ]] && data="${VOOM_DATA_DIR:-$ROOT/../shared/data}"
   extra=()
   [[ ${#EXTRA[@]} -gt 0 ]] && extra=(-- "${EXTRA[@]}")
-  VOOM_DATA_DIR="$data" "$ROOT/bench/real_table.sh" --modes "$MODES" --perturb none --out "$OUT/runs" \
+  VOOM_DATA_DIR="$data" "$ROOT/bench/real_table.sh" --modes "$MODES" --perturb "$PERTURB" --out "$OUT/runs" \
     "${SEQS[@]}" "${extra[@]}" >/dev/null
 fi
 
@@ -156,16 +159,18 @@ for kind in sorted(groups):
               "| revisit error | " + " | ".join(rev) + " |", "| / points only | " + " | ".join(rev_ratio) + " |",
               "| lost (max) | " + " | ".join(lost) + " |", "| guided matches / age | " + " | ".join(ages) + " |", ""]
     seqs = sorted({r["sequence"] for v in groups[kind].values() for r in v})
-    lines += ["Per sequence, ATE RMSE / revisit error (m):", "",
+    lines += ["Per sequence, ATE RMSE / revisit error (m), median over the perturbations:", "",
               "| sequence | " + " | ".join(label[m] for m in modes) + " |", "|---" * (len(modes) + 1) + "|"]
     for s in seqs:
         row = []
         for m in modes:
-            r = [x for x in groups[kind][m] if x["sequence"] == s]
-            row.append(f"{r[0]['ate_rmse']:.4f}" +
-                       (f" / {r[0]['revisit_error']:.4f}" if r[0].get("revisit_error") is not None else "") +
-                       (f" ({r[0]['lost']} lost)" if r[0]["lost"] else "")
-                       if r and r[0]["status"] == 0 else "fail")
+            # Median over the perturbations (one run without --perturb).
+            r = [x for x in groups[kind][m] if x["sequence"] == s and x["status"] == 0]
+            e = [x["revisit_error"] for x in r if x.get("revisit_error") is not None]
+            lost_runs = max((x["lost"] for x in r), default=0)
+            row.append(f"{statistics.median(x['ate_rmse'] for x in r):.4f}" +
+                       (f" / {statistics.median(e):.4f}" if e else "") +
+                       (f" ({lost_runs} lost)" if lost_runs else "") if r else "fail")
         lines.append(f"| {s} | " + " | ".join(row) + " |")
     lines.append("")
 text = "\n".join(lines)

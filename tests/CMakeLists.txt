@@ -59,7 +59,7 @@ voom_test(viewer voom_viewer voom_eval)
 # heavy_e2e: the README's synthetic examples (the full 300-frame `voom synth --preset easy`
 # and run, then eval / export / compare / render on them), the accuracy runs of whole real
 # sequences (feature-count perturbations: six runs; the 150- and 400-frame runs with objects)
-# and the starved-revisit coupling test (its revisit sequence and two runs of it).
+# and the two revisit coupling tests (a revisit sequence and two runs of it each).
 # Only .ci/run's ASan+UBSan stage leaves them out (`ctest -LE heavy_e2e`), after the Release
 # run of scripts/test.sh has passed them: under ASan they were a third of that stage's CPU
 # time (README, "Sanitizers"). What they run stays under ASan there through the other tests:
@@ -71,7 +71,8 @@ voom_test(cli voom_io voom_eval voom_map opencv_imgcodecs opencv_imgproc
         RunEndToEnd.RealChunkIsRobustToFeatureCount
         RunEndToEnd.SecondRealChunkIsRobustToFeatureCount
         RunEndToEnd.RealSequencesWithObjectsTrackEveryFrame
-        RevisitCoupling.ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarved)
+        RevisitCoupling.ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarved
+        RevisitCoupling.ObjectGuidedFusionInMappingCorrectsTheDriftOfTheRevisit)
 voom_test(system voom_system opencv_imgcodecs opencv_imgproc)
 # src/system/system_test_access.h: fault injection into the System's threads.
 target_include_directories(test_system PRIVATE ${PROJECT_SOURCE_DIR}/src)

@@ -141,6 +141,14 @@ struct RunStats {
   // Keyframes that joined the tracker's local map through objects: total and median per frame.
   size_t local_map_object_keyframes = 0;
   double local_map_object_keyframes_median = 0;
+  // Frames whose objects' old points showed drift (their guided matches withheld, a keyframe
+  // asked for; mapping modes only).
+  size_t guided_drift_frames = 0;
+  // Object-guided fusion in local mapping: keyframes that took old points of their objects (or a
+  // drift correction), the old points linked, and the drift corrections (count, median and
+  // largest shift of the keyframe's camera centre, mm).
+  size_t object_fusion_keyframes = 0, object_fusion_points = 0, drift_corrections = 0;
+  double drift_correction_median_mm = 0, drift_correction_max_mm = 0;
   std::map<std::string, StageTimer::Summary> timing;  // per stage, ms (wall-clock: varies run to run)
 };
 

@@ -241,6 +241,11 @@ void Map::ErasePoint(MapPoint* point) {
   points_.erase(point->id);
 }
 
+void Map::RecordWorldCorrection(const Rigid3& corrected_from_drifted) {
+  world_corrections_ = corrected_from_drifted * world_corrections_;
+  ++num_world_corrections_;
+}
+
 void Map::ReplacePoint(MapPoint* old_point, MapPoint* new_point) {
   if (old_point == new_point || old_point->bad || new_point->bad) return;
   const auto observations = old_point->observations;

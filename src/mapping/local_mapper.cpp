@@ -218,6 +218,7 @@ void LocalMapper::PrepareKeyframe(Keyframe* keyframe) {
   CreateNewPoints(keyframe);
   if (!HasQueued()) {
     FuseWithNeighbours(keyframe);
+    FuseObjectPoints(keyframe);
     pending_job_ = CollectBundleAdjustment(keyframe);
   }
 }
@@ -471,6 +472,25 @@ void LocalMapper::FuseWithNeighbours(Keyframe* keyframe) {
     p->UpdateNormalAndDepth();
   }
   keyframe->UpdateConnections();
+}
+
+void LocalMapper::FuseObjectPoints(Keyframe* keyframe) {
+  if (!object_point_sets || keyframe->bad) return;
+  const auto sets = object_point_sets(keyframe);
+  if (sets.empty()) return;
+  const PoseConsensus check(intrinsics_, PoseOptimizerOptions::FromTracking(config_.tracking));
+  const ObjectFusionResult result = voom::FuseObjectPoints(map_, keyframe, sets, pinhole_, check, ObjectFusionOptions());
+  if (!result.accepted || result.added + result.merged + result.corrected_keyframes == 0) return;
+  ++object_fusion_stats_.keyframes;
+  object_fusion_stats_.points += size_t(result.added + result.merged);
+  spdlog::debug("keyframe {}: object fusion: {} matches, {} verified, {} observations added, {} duplicates merged",
+                keyframe->id, result.matches, result.inliers, result.added, result.merged);
+  if (result.corrected_keyframes > 0) {
+    object_fusion_stats_.corrections_mm.push_back(1000 * result.correction_shift);
+    spdlog::debug("keyframe {}: drift {:.1f} mm, {:.2f} deg corrected on the {} keyframes after keyframe {} ({} points)",
+                  keyframe->id, 1000 * result.correction_shift, result.correction_angle * 180 / M_PI,
+                  result.corrected_keyframes, result.newest_old_keyframe, result.corrected_points);
+  }
 }
 
 std::unique_ptr<LocalMapper::BundleAdjustmentJob> LocalMapper::CollectBundleAdjustment(Keyframe* keyframe) {

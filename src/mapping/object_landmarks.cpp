@@ -25,25 +25,39 @@ void ObjectLandmarks::SetFrameDetections(const FrameDetections* detections) {
   frame_detections_ = std::move(result.kept);
 }
 
-std::vector<ObjectPointCandidates> ObjectLandmarks::CandidatesFor(const Frame& frame) {
+std::vector<ObjectPointCandidates> ObjectLandmarks::PointSets(const FrameFeatures& features,
+                                                             const std::vector<ObjectDetection>& detections,
+                                                             const std::vector<int64_t>& associations) const {
   std::vector<ObjectPointCandidates> out;
-  if (!guide_odometry_ || frame_detections_.empty() || objects_.size() == 0) return out;
-  const auto associations = objects_.Associate(frame.cam_from_world, config_.camera, frame_detections_);
-  for (size_t d = 0; d < associations.size(); ++d) {
+  for (size_t d = 0; d < associations.size() && d < detections.size(); ++d) {
     if (associations[d] < 0) continue;
     ObjectPointCandidates set;
     set.points = map_.PointsOfObject(associations[d]);
     if (set.points.empty()) continue;
-    const Box& box = frame_detections_[d].box;
+    const Box& box = detections[d].box;
     const Eigen::Vector2d c = box.Center();
     const float radius = float(0.5 * std::max(box.Width(), box.Height()));
-    for (int i : frame.features.FeaturesInArea(float(c.x()), float(c.y()), radius)) {
-      const cv::Point2f& p = frame.features.keypoints_undistorted[size_t(i)].pt;
+    for (int i : features.FeaturesInArea(float(c.x()), float(c.y()), radius)) {
+      const cv::Point2f& p = features.keypoints_undistorted[size_t(i)].pt;
       if (box.Contains({p.x, p.y})) set.keypoint_indices.push_back(i);
     }
     if (!set.keypoint_indices.empty()) out.push_back(std::move(set));
   }
   return out;
+}
+
+std::vector<ObjectPointCandidates> ObjectLandmarks::CandidatesFor(const Frame& frame) {
+  if (!guide_odometry_ || frame_detections_.empty() || objects_.size() == 0) return {};
+  return PointSets(frame.features, frame_detections_,
+                   objects_.Associate(frame.cam_from_world, config_.camera, frame_detections_));
+}
+
+std::vector<ObjectPointCandidates> ObjectLandmarks::ObjectPointSets(Keyframe* keyframe) {
+  if (!guide_mapping_) return {};
+  std::lock_guard<std::mutex> lock(pending_mutex_);
+  auto it = pending_.find(keyframe->id);
+  if (it == pending_.end()) return {};
+  return PointSets(keyframe->features, it->second.detections, it->second.associated_objects);
 }
 
 void ObjectLandmarks::OnKeyframe(Keyframe* keyframe, const Frame& frame) {

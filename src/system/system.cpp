@@ -81,6 +81,7 @@ struct System::Impl {
       objects = std::make_unique<ObjectLandmarks>(config, map);
       tracker.SetObjectGuide(objects.get());
       mapper.extra_ba_keyframes = [this](Keyframe* kf) { return objects->ObjectCovisibleKeyframes(kf); };
+      mapper.object_point_sets = [this](Keyframe* kf) { return objects->ObjectPointSets(kf); };
       mapper.on_keyframe_culled = [this](Keyframe* kf) { objects->OnKeyframeCulled(kf); };
       mapper.after_bundle_adjustment = [this](Keyframe* kf) {
         const auto start = std::chrono::steady_clock::now();
@@ -403,6 +404,13 @@ RunStats System::Stats() const {
   s.guided_median_age_keyframes = median(guided.age_keyframes);
   for (double n : guided.local_map_keyframes) s.local_map_object_keyframes += size_t(n);
   s.local_map_object_keyframes_median = median(guided.local_map_keyframes);
+  s.guided_drift_frames = guided.drift_frames;
+  const LocalMapper::ObjectFusionStats& fusion = impl_->mapper.object_fusion_stats();
+  s.object_fusion_keyframes = fusion.keyframes;
+  s.object_fusion_points = fusion.points;
+  s.drift_corrections = fusion.corrections_mm.size();
+  s.drift_correction_median_mm = median(fusion.corrections_mm);
+  for (double mm : fusion.corrections_mm) s.drift_correction_max_mm = std::max(s.drift_correction_max_mm, mm);
   s.objects = impl_->objects ? impl_->objects->NumObjects() : 0;
   s.timing = impl_->timer.Summaries();
   return s;

@@ -1,5 +1,7 @@
 #include "voom/tracking/tracker.h"
 
+#include "voom/tracking/rigid_consensus.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -20,7 +22,9 @@ constexpr float kFrameToFrameRadius = 7.0f;  // ORB-SLAM2 th for stereo/RGB-D
 constexpr float kLocalMapRadius = 3.0f;      // th for RGB-D local map search
 constexpr int kMinFrameToFrameMatches = 20;
 constexpr int kMinPoseMatches = 10;
-constexpr int kMaxObjectLocalKeyframes = 10;  // as many as one keyframe's best covisibles
+constexpr int kMaxObjectLocalKeyframes = 10;
+// Object-guided matches needed to tell drift (as many as mapping's fusion needs to fuse).
+constexpr int kMinDriftEvidence = 15;  // as many as one keyframe's best covisibles
 }  // namespace
 
 Tracker::Tracker(const SystemConfig& config, Map& map, StageTimer& timer)
@@ -62,6 +66,14 @@ TrackState Tracker::Track(double timestamp, const cv::Mat& color, const cv::Mat&
   object_points_.clear();  // this frame's associations only (relocalisation makes none)
   just_relocalised_ = false;
   std::unique_lock<std::mutex> lock(map_.mutex());
+  if (map_.num_world_corrections() != world_corrections_seen_) {
+    // Mapping moved the recent map (and the keyframes of the last frame) onto the old one:
+    // the last frame moves with it, so the motion model predicts in the corrected world.
+    const Rigid3 delta = map_.world_corrections() * world_correction_seen_.Inverse();
+    if (last_frame_.has_pose) last_frame_.cam_from_world = last_frame_.cam_from_world * delta.Inverse();
+    world_correction_seen_ = map_.world_corrections();
+    world_corrections_seen_ = map_.num_world_corrections();
+  }
   bool ok = false;
   if (state_ == TrackState::kNotInitialised) {
     ok = Initialise(frame);
@@ -428,6 +440,7 @@ void Tracker::AddObjectGuidedMatches(Frame& frame) {
   std::unordered_set<const MapPoint*> matched;
   for (MapPoint* p : frame.points)
     if (p) matched.insert(p);
+  std::vector<std::pair<int, MapPoint*>> offered;  // keypoint, old point
   std::vector<Descriptor> query, train;
   for (const auto& set : sets) {
     std::vector<int> free_keypoints;
@@ -451,27 +464,60 @@ void Tracker::AddObjectGuidedMatches(Frame& frame) {
     for (size_t k = 0; k < matches.size(); ++k) {
       if (matches[k] < 0) continue;
       MapPoint* p = candidates[size_t(matches[k])];
-      // Accept only matches consistent with the predicted pose (generous window), so a
-      // wrong descriptor match inside the box cannot pull the pose away.
-      // The gate is the frame-to-frame search window at the keypoint's level, and the
-      // level must agree with the one the point's distance predicts.
-      const Eigen::Vector3d pc = frame.cam_from_world * p->position;
-      if (pc.z() <= 0) continue;
-      const cv::KeyPoint& kp = frame.features.keypoints_undistorted[size_t(free_keypoints[k])];
-      const float distance = float((p->position - frame.cam_from_world.Inverse().translation()).norm());
-      if (std::abs(kp.octave - p->PredictScale(distance, frame.features.scales)) > 1) continue;
-      const Eigen::Vector2d uv = pinhole_.ProjectUndistorted(pc);
-      const double du = uv.x() - kp.pt.x, dv = uv.y() - kp.pt.y;
-      const double gate = 2.0 * kFrameToFrameRadius * frame.features.scales.scale_factors[size_t(kp.octave)];
-      if (du * du + dv * dv > gate * gate) continue;
-      if (frame.features.HasDepth(size_t(free_keypoints[k])) &&
-          std::abs(frame.features.depth[size_t(free_keypoints[k])] - pc.z()) > 0.1 * pc.z())
-        continue;
       if (!matched.insert(p).second) continue;  // two objects offered the same point
-      frame.points[size_t(free_keypoints[k])] = p;
-      frame.guided[size_t(free_keypoints[k])] = true;
+      offered.push_back({free_keypoints[k], p});
     }
   }
+  if (object_guide_->FusesInMapping() && ObjectPointsShowDrift(frame, offered)) {
+    // The old points agree with one pose, and not with the predicted one: the recent map has
+    // drifted from the old. Pulled in here they would split the pose between the two maps;
+    // the keyframe this frame asks for lets mapping move the recent map onto the old one.
+    // Nor do the objects' keyframes join this frame's local map.
+    frame.object_drift = true;
+    object_points_.clear();
+    ++guided_stats_.drift_frames;
+    return;
+  }
+  for (const auto& [keypoint, p] : offered) {
+    // Accept only matches consistent with the predicted pose (generous window), so a
+    // wrong descriptor match inside the box cannot pull the pose away.
+    // The gate is the frame-to-frame search window at the keypoint's level, and the
+    // level must agree with the one the point's distance predicts.
+    const Eigen::Vector3d pc = frame.cam_from_world * p->position;
+    if (pc.z() <= 0) continue;
+    const cv::KeyPoint& kp = frame.features.keypoints_undistorted[size_t(keypoint)];
+    const float distance = float((p->position - frame.cam_from_world.Inverse().translation()).norm());
+    if (std::abs(kp.octave - p->PredictScale(distance, frame.features.scales)) > 1) continue;
+    const Eigen::Vector2d uv = pinhole_.ProjectUndistorted(pc);
+    const double du = uv.x() - kp.pt.x, dv = uv.y() - kp.pt.y;
+    const double gate = 2.0 * kFrameToFrameRadius * frame.features.scales.scale_factors[size_t(kp.octave)];
+    if (du * du + dv * dv > gate * gate) continue;
+    if (frame.features.HasDepth(size_t(keypoint)) &&
+        std::abs(frame.features.depth[size_t(keypoint)] - pc.z()) > 0.1 * pc.z())
+      continue;
+    frame.points[size_t(keypoint)] = p;
+    frame.guided[size_t(keypoint)] = true;
+  }
+}
+
+bool Tracker::ObjectPointsShowDrift(const Frame& frame, const std::vector<std::pair<int, MapPoint*>>& matches) const {
+  std::vector<PointPair> pairs;
+  for (const auto& [keypoint, p] : matches) {
+    if (!frame.features.HasDepth(size_t(keypoint))) continue;
+    // Scored by age, as in mapping's object-guided fusion (object_point_fusion.h).
+    const double age = last_keyframe_ ? double(std::max<int64_t>(1, last_keyframe_->id - p->first_keyframe_id)) : 1.0;
+    pairs.push_back(MakePointPair(frame.features, size_t(keypoint), p->position, pinhole_, age));
+  }
+  if (pairs.size() < size_t(kMinDriftEvidence)) return false;
+  const PoseConsensus check(intrinsics_, PoseOptimizerOptions::FromTracking(config_.tracking));
+  const RigidConsensus consensus = check.Find(pairs, 100, uint32_t(frame.id) * 2654435761u + 7u);
+  if (consensus.inliers.size() < size_t(kMinDriftEvidence) || consensus.inliers.size() * 10 < pairs.size() * 3)
+    return false;
+  const size_t agreeing = check.Agreeing(consensus, frame.cam_from_world, pairs);
+  spdlog::debug("frame {}: {} object-guided candidates, pose consensus {}, {} agree with the predicted pose",
+                frame.id, pairs.size(), consensus.inliers.size(), agreeing);
+  // Drift when the predicted pose explains fewer than half of them (as mapping's fusion decides).
+  return 2 * agreeing < consensus.inliers.size();
 }
 
 void Tracker::CountGuidedMatches(const Frame& frame) {
@@ -679,7 +725,10 @@ bool Tracker::NeedNewKeyframe(const Frame& frame) const {
   // Keyframes are at most max_frames apart (DESIGN.md), also when the reference keyframe's
   // points are too young to count: a slow camera over a static scene still gets keyframes.
   const bool overdue = timeout && matches_inliers_ > 15;
-  if (!(((timeout || idle_ok || weak) && enough_new) || overdue)) return false;
+  // Drift seen through objects: a keyframe now, so that mapping's object-guided fusion can move
+  // the recent map onto the old one (at most every other frame while it has not).
+  const bool drift = frame.object_drift && matches_inliers_ > 15 && frame.id >= last_keyframe_frame_id_ + 2;
+  if (!(((timeout || idle_ok || weak) && enough_new) || overdue || drift)) return false;
   if (idle) return true;
   if (sink_) sink_->InterruptBundleAdjustment();
   return sink_ == nullptr || sink_->QueueSize() < 3;

@@ -2,7 +2,8 @@
 // (`voom synth --preset revisit --texture-loss`), point tracking alone is starved when the
 // camera is back at the desk (the room and the table fade to flat colour, only the objects keep
 // their texture), so it keeps the drift of the walls. Object-guided odometry must find the old
-// desk points again through the associated objects and remove that drift.
+// desk points again through the associated objects and remove that drift. And on the plain
+// revisit, objects in mapping alone (object-guided fusion) must correct the drift.
 #include <unistd.h>
 
 #include <filesystem>
@@ -92,6 +93,42 @@ TEST(RevisitCoupling, ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarv
   EXPECT_GT(stats["guided"]["matches"].get<int>(), 1000);
   EXPECT_GT(stats["guided"]["inliers_after_first_optimisation"].get<int>(), 1000);
   EXPECT_EQ(ReadJson(points_only + "/stats.json")["guided"]["matches"].get<int>(), 0);
+  fs::remove_all(seq);
+}
+
+TEST(RevisitCoupling, ObjectGuidedFusionInMappingCorrectsTheDriftOfTheRevisit) {
+  // The plain revisit (seed 1, 320 x 240): after ~8 s of walls the recent map has drifted some
+  // centimetres from the old desk. With objects in mapping only (M: no guided matching in
+  // tracking), the first keyframe back at the desk takes the objects' old points through
+  // object-guided fusion, which finds the drift and moves the path since the old map onto it.
+  const std::string seq = (fs::path(test::BinaryDir()) / "test_tmp" /
+                           ("revisit_plain_" + std::to_string(::getpid()))).string();
+  fs::remove_all(seq);
+  const auto synth = RunVoom("synth --out " + seq + " --preset revisit --seed 1 --width 320 --height 240");
+  ASSERT_EQ(synth.exit_code, 0) << synth.output;
+  const std::string points_only = TempDir("points"), mapping = TempDir("mapping");
+  const auto a = RunVoom("run --sequence " + seq + " --out " + points_only + " --objects off");
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  const auto b = RunVoom("run --sequence " + seq + " --out " + mapping + " --objects mapping");
+  ASSERT_EQ(b.exit_code, 0) << b.output;
+  const double points_error = RevisitError(seq + "/groundtruth.txt", points_only + "/trajectory.txt");
+  const double mapping_error = RevisitError(seq + "/groundtruth.txt", mapping + "/trajectory.txt");
+  std::printf("[revisit] error at the end of the revisit: objects off %.4f m, objects in mapping %.4f m\n",
+              points_error, mapping_error);
+  // Measured 0.051 m against 0.0029 m (2026-12-17).
+  EXPECT_GT(points_error, 0.02);
+  EXPECT_LT(mapping_error, 0.2 * points_error);
+
+  // Through one drift correction of several centimetres, and no guided matching.
+  const auto stats = ReadJson(mapping + "/stats.json");
+  EXPECT_GE(stats["object_fusion"]["drift_corrections"].get<int>(), 1);
+  EXPECT_GT(stats["object_fusion"]["drift_correction_max_mm"].get<double>(), 20.0);
+  EXPECT_GT(stats["object_fusion"]["points"].get<int>(), 15);
+  EXPECT_EQ(stats["guided"]["matches"].get<int>(), 0);
+  // Objects off: mapped, never touching the points.
+  const auto off = ReadJson(points_only + "/stats.json");
+  EXPECT_EQ(off["object_fusion"]["keyframes"].get<int>(), 0);
+  EXPECT_EQ(off["object_fusion"]["drift_corrections"].get<int>(), 0);
   fs::remove_all(seq);
 }
 

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "voom/core/rigid3.h"
 #include "voom/features/frame_features.h"
 #include "voom/map/map_data.h"
 
@@ -186,12 +187,21 @@ class Map {
   // caller).
   MapData ToData() const;
 
+  // World corrections applied to part of the map (object-guided fusion moves a drifted recent
+  // window onto the old map): the composition of all of them, new_world_from_old_world, and
+  // their count, so the tracker can move its last frame's pose the same way.
+  void RecordWorldCorrection(const Rigid3& corrected_from_drifted);
+  const Rigid3& world_corrections() const { return world_corrections_; }
+  uint64_t num_world_corrections() const { return num_world_corrections_; }
+
  private:
   // Adds `delta` to the weight between `keyframe` and every other keyframe observing the
   // object (edges that reach 0 are removed).
   void LinkThroughObject(Keyframe* keyframe, int64_t object_id, int delta);
 
   std::mutex mutex_;
+  Rigid3 world_corrections_;
+  uint64_t num_world_corrections_ = 0;
   std::vector<std::unique_ptr<Keyframe>> all_keyframes_;
   std::vector<std::unique_ptr<MapPoint>> all_points_;
   std::map<int64_t, Keyframe*> keyframes_;

@@ -28,6 +28,7 @@
 #include "voom/core/config.h"
 #include "voom/core/timing.h"
 #include "voom/map/map.h"
+#include "voom/mapping/object_point_fusion.h"
 #include "voom/tracking/keyframe_sink.h"
 #include "voom/tracking/pose_optimizer.h"
 
@@ -67,6 +68,9 @@ class LocalMapper : public KeyframeSink {
   // Hook (objects): extra keyframes for the local BA of `keyframe`, called with the map
   // locked. They are optimised with the local window.
   std::function<std::vector<Keyframe*>(Keyframe* keyframe)> extra_ba_keyframes;
+  // Hook (objects): per associated detection of `keyframe`, its keypoints and the object's
+  // map points, for object-guided fusion before local BA (map locked).
+  std::function<std::vector<ObjectPointCandidates>(Keyframe* keyframe)> object_point_sets;
   // Hook (objects): called for every keyframe after local BA (or where it would run), with
   // the map unlocked.
   std::function<void(Keyframe* keyframe)> after_bundle_adjustment;
@@ -74,6 +78,13 @@ class LocalMapper : public KeyframeSink {
   std::function<void(Keyframe* keyframe)> on_keyframe_culled;
 
   size_t num_bundle_adjustments() const { return num_ba_; }
+  // Object-guided fusion over the run (object_point_fusion.h).
+  struct ObjectFusionStats {
+    size_t keyframes = 0;                // keyframes that took old points or a correction
+    size_t points = 0;                   // old points linked to them (observations added + duplicates merged)
+    std::vector<double> corrections_mm;  // drift corrections, at the keyframe's camera centre
+  };
+  const ObjectFusionStats& object_fusion_stats() const { return object_fusion_stats_; }
 
  private:
   void Loop();
@@ -83,6 +94,7 @@ class LocalMapper : public KeyframeSink {
   void CullRecentPoints(Keyframe* keyframe);
   void CreateNewPoints(Keyframe* keyframe);
   void FuseWithNeighbours(Keyframe* keyframe);
+  void FuseObjectPoints(Keyframe* keyframe);
   // Projects `points` into `keyframe` and merges them with its points (ORB-SLAM2 Fuse).
   int Fuse(Keyframe* keyframe, const std::vector<MapPoint*>& points, float radius);
   // Chi-square test of a projection (u, v, u_right) against keypoint `index` of `f`,
@@ -130,6 +142,7 @@ class LocalMapper : public KeyframeSink {
   uint64_t inserted_ = 0, popped_ = 0, apply_through_ = 0;
   std::list<MapPoint*> recent_points_;
   size_t num_ba_ = 0;
+  ObjectFusionStats object_fusion_stats_;
   std::thread thread_;
 };
 

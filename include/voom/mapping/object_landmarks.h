@@ -32,9 +32,13 @@ class ObjectLandmarks : public ObjectGuide {
   // ObjectGuide (called by the tracker with the map locked).
   std::vector<ObjectPointCandidates> CandidatesFor(const Frame& frame) override;
   void OnKeyframe(Keyframe* keyframe, const Frame& frame) override;
+  bool FusesInMapping() const override { return guide_mapping_; }
 
   // Local-mapping hooks. Map locked: earlier keyframes that share objects with `keyframe`.
   std::vector<Keyframe*> ObjectCovisibleKeyframes(Keyframe* keyframe);
+  // Map locked: per detection of `keyframe` associated in tracking with a mapped object, the
+  // keypoints inside it and the object's map points (object-guided fusion; mapping modes).
+  std::vector<ObjectPointCandidates> ObjectPointSets(Keyframe* keyframe);
   // Map unlocked: adds the keyframe's detections to the object map (after local BA, so the
   // observations use the optimised poses).
   void ProcessKeyframe(Keyframe* keyframe);
@@ -57,6 +61,10 @@ class ObjectLandmarks : public ObjectGuide {
  private:
   // world_from_cam of every live keyframe, for the object map's refinement. Map locked.
   KeyframePoses KeyframePosesLocked() const;
+  // Per associated detection: the keypoints inside its box and the object's points. Map locked.
+  std::vector<ObjectPointCandidates> PointSets(const FrameFeatures& features,
+                                               const std::vector<ObjectDetection>& detections,
+                                               const std::vector<int64_t>& associations) const;
 
   struct Pending {
     cv::Mat depth;

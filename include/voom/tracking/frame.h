@@ -20,6 +20,9 @@ struct Frame {
   std::vector<MapPoint*> points;  // per keypoint, nullptr = unmatched
   std::vector<bool> outliers;     // per keypoint, set by pose optimisation
   std::vector<bool> guided;       // per keypoint, matched through an object (coarse-to-fine)
+  // The old points of the associated objects agree with one pose, not with this frame's:
+  // the recent map has drifted (Tracker::AddObjectGuidedMatches); the frame asks for a keyframe.
+  bool object_drift = false;
   Keyframe* reference_keyframe = nullptr;
   cv::Mat color;  // BGR, kept for the keyframe it may become (point colours, objects)
   cv::Mat depth;  // metres
@@ -32,6 +35,7 @@ struct Frame {
     points.assign(features.size(), nullptr);
     outliers.assign(features.size(), false);
     guided.assign(features.size(), false);
+    object_drift = false;
   }
   int NumMatches() const {
     int n = 0;

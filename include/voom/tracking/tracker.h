@@ -7,6 +7,7 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "voom/core/config.h"
@@ -35,6 +36,10 @@ class ObjectGuide {
   virtual std::vector<ObjectPointCandidates> CandidatesFor(const Frame& frame) = 0;
   // Called after a keyframe has been created from `frame` (map locked).
   virtual void OnKeyframe(Keyframe* keyframe, const Frame& frame) = 0;
+  // True when mapping fuses the objects' old points into keyframes and corrects drift
+  // (object_point_fusion.h): the tracker then hands drift over to it instead of matching
+  // old points against a drifted pose.
+  virtual bool FusesInMapping() const { return false; }
 };
 
 // One tracked frame, stored relative to its reference keyframe so that the final
@@ -47,6 +52,7 @@ struct GuidedMatchStats {
   std::vector<double> local_map_keyframes;  // keyframes joining the local map through objects, per frame
   size_t frames = 0;                  // frames with at least one guided match
   size_t inliers = 0;                 // guided matches that survived the first optimisation
+  size_t drift_frames = 0;            // frames whose objects' old points showed drift (none offered)
 };
 
 struct TrackedFrameRecord {
@@ -96,6 +102,9 @@ class Tracker {
   bool Relocalise(Frame& frame);
   bool TrackLocalMap(Frame& frame);
   void AddObjectGuidedMatches(Frame& frame);
+  // The offered (keypoint, old point) matches agree on one pose in 3D and the frame's predicted
+  // pose explains fewer than half of them.
+  bool ObjectPointsShowDrift(const Frame& frame, const std::vector<std::pair<int, MapPoint*>>& matches) const;
   void CountGuidedMatches(const Frame& frame);
   void UpdateLocalMap(Frame& frame);
   int SearchLocalPoints(Frame& frame);
@@ -143,6 +152,9 @@ class Tracker {
   bool velocity_valid_ = false;
   bool initial_keyframe_checked_ = false;
   Rigid3 velocity_;  // cam_from_last_cam of the last tracked step
+  // The map's world corrections already applied to last_frame_ (Map::RecordWorldCorrection).
+  uint64_t world_corrections_seen_ = 0;
+  Rigid3 world_correction_seen_;
   double velocity_interval_ = 0;  // seconds between the two frames of velocity_
   int matches_inliers_ = 0;
   bool just_relocalised_ = false;
