@@ -64,6 +64,7 @@ TrackState Tracker::Track(double timestamp, const cv::Mat& color, const cv::Mat&
   auto track_start = std::chrono::steady_clock::now();
   created_keyframe_ = nullptr;
   object_points_.clear();  // this frame's associations only (relocalisation makes none)
+  drift_candidates_.clear();
   just_relocalised_ = false;
   std::unique_lock<std::mutex> lock(map_.mutex());
   if (map_.num_world_corrections() != world_corrections_seen_) {
@@ -468,14 +469,15 @@ void Tracker::AddObjectGuidedMatches(Frame& frame) {
       offered.push_back({free_keypoints[k], p});
     }
   }
-  if (object_guide_->FusesInMapping() && ObjectPointsShowDrift(frame, offered)) {
-    // The old points agree with one pose, and not with the predicted one: the recent map has
-    // drifted from the old. Pulled in here they would split the pose between the two maps;
-    // the keyframe this frame asks for lets mapping move the recent map onto the old one.
-    // Nor do the objects' keyframes join this frame's local map.
-    frame.object_drift = true;
+  if (object_guide_->FusesInMapping()) {
+    // Mapping fuses the objects' old points itself (object_point_fusion.h) and corrects the
+    // drift of the recent map before it links them. Here they only tell drift: checked against
+    // the pose of the first optimisation (TrackLocalMap), they are neither matched nor do their
+    // keyframes join the local map. Pulled in while the recent map has drifted, they would split
+    // the pose between the two maps (bench/synth_revisit.sh: F 1.18x points only with them,
+    // 0.63x without; README, the VOOM ablation).
+    drift_candidates_ = std::move(offered);
     object_points_.clear();
-    ++guided_stats_.drift_frames;
     return;
   }
   for (const auto& [keypoint, p] : offered) {
@@ -514,9 +516,9 @@ bool Tracker::ObjectPointsShowDrift(const Frame& frame, const std::vector<std::p
   if (consensus.inliers.size() < size_t(kMinDriftEvidence) || consensus.inliers.size() * 10 < pairs.size() * 3)
     return false;
   const size_t agreeing = check.Agreeing(consensus, frame.cam_from_world, pairs);
-  spdlog::debug("frame {}: {} object-guided candidates, pose consensus {}, {} agree with the predicted pose",
+  spdlog::debug("frame {}: {} object-guided candidates, pose consensus {}, {} agree with the frame's pose",
                 frame.id, pairs.size(), consensus.inliers.size(), agreeing);
-  // Drift when the predicted pose explains fewer than half of them (as mapping's fusion decides).
+  // Drift when the frame's pose explains fewer than half of them (as mapping's fusion decides).
   return 2 * agreeing < consensus.inliers.size();
 }
 
@@ -677,6 +679,12 @@ int Tracker::SearchLocalPoints(Frame& frame) {
 
 bool Tracker::TrackLocalMap(Frame& frame) {
   CountGuidedMatches(frame);
+  if (!drift_candidates_.empty() && ObjectPointsShowDrift(frame, drift_candidates_)) {
+    // The recent map has drifted from the old one: a keyframe, so that mapping moves it back.
+    frame.object_drift = true;
+    ++guided_stats_.drift_frames;
+  }
+  drift_candidates_.clear();
   UpdateLocalMap(frame);
   SearchLocalPoints(frame);
   OptimizeFramePose(frame);

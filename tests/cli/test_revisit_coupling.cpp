@@ -1,9 +1,10 @@
 // The object coupling itself, end to end: on the synthetic revisit with texture loss
 // (`voom synth --preset revisit --texture-loss`), point tracking alone is starved when the
 // camera is back at the desk (the room and the table fade to flat colour, only the objects keep
-// their texture), so it keeps the drift of the walls. Object-guided odometry must find the old
-// desk points again through the associated objects and remove that drift. And on the plain
-// revisit, objects in mapping alone (object-guided fusion) must correct the drift.
+// their texture), so it keeps the drift of the walls. Object-guided odometry (O) must find the
+// old desk points again through the associated objects and remove that drift, and so must the
+// default (F), through mapping's object-guided fusion. On the plain revisit, objects in mapping
+// alone (M) must correct the drift.
 #include <unistd.h>
 
 #include <filesystem>
@@ -72,27 +73,38 @@ TEST(RevisitCoupling, ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarv
   const auto synth = RunVoom("synth --out " + seq + " --preset revisit --seed 2 --texture-loss --width 320 --height 240");
   ASSERT_EQ(synth.exit_code, 0) << synth.output;
 
-  const std::string points_only = TempDir("points"), full = TempDir("full");
+  const std::string points_only = TempDir("points"), odometry = TempDir("odometry"), full = TempDir("full");
   const auto a = RunVoom("run --sequence " + seq + " --out " + points_only + " --detections none");
   ASSERT_EQ(a.exit_code, 0) << a.output;
+  const auto o = RunVoom("run --sequence " + seq + " --out " + odometry + " --objects odometry");
+  ASSERT_EQ(o.exit_code, 0) << o.output;
   const auto b = RunVoom("run --sequence " + seq + " --out " + full);
   ASSERT_EQ(b.exit_code, 0) << b.output;
 
   const double points_error = RevisitError(seq + "/groundtruth.txt", points_only + "/trajectory.txt");
+  const double odometry_error = RevisitError(seq + "/groundtruth.txt", odometry + "/trajectory.txt");
   const double full_error = RevisitError(seq + "/groundtruth.txt", full + "/trajectory.txt");
-  std::printf("[revisit] error at the end of the revisit: points only %.4f m, objects full %.4f m\n", points_error,
-              full_error);
-  // Measured 0.038 m against 0.0038 m (2026-12-17). Points only keeps centimetres of drift;
-  // with objects the old desk points pull the camera back to millimetres.
+  std::printf("[revisit] error at the end of the revisit: points only %.4f m, objects in odometry %.4f m, "
+              "objects full %.4f m\n", points_error, odometry_error, full_error);
+  // Measured 0.038 m against 0.0034 m (O) and 0.0040 m (F) (2026-12-17). Points only keeps
+  // centimetres of drift; with objects the old desk points pull the camera back to millimetres.
   EXPECT_GT(points_error, 0.015);
+  EXPECT_LT(odometry_error, 0.01);
+  EXPECT_LT(odometry_error, 0.4 * points_error);
   EXPECT_LT(full_error, 0.01);
   EXPECT_LT(full_error, 0.4 * points_error);
 
-  // The recovery goes through object-guided matches that survive the pose optimisation.
-  const auto stats = ReadJson(full + "/stats.json");
-  EXPECT_GT(stats["guided"]["matches"].get<int>(), 1000);
-  EXPECT_GT(stats["guided"]["inliers_after_first_optimisation"].get<int>(), 1000);
+  // In odometry, through object-guided matches that survive the pose optimisation.
+  const auto odometry_stats = ReadJson(odometry + "/stats.json");
+  EXPECT_GT(odometry_stats["guided"]["matches"].get<int>(), 1000);
+  EXPECT_GT(odometry_stats["guided"]["inliers_after_first_optimisation"].get<int>(), 1000);
   EXPECT_EQ(ReadJson(points_only + "/stats.json")["guided"]["matches"].get<int>(), 0);
+  // Full: tracking sees the drift in the objects' old points and hands it to mapping, whose
+  // object-guided fusion corrects it.
+  const auto full_stats = ReadJson(full + "/stats.json");
+  EXPECT_GE(full_stats["guided"]["drift_frames"].get<int>(), 1);
+  EXPECT_GE(full_stats["object_fusion"]["drift_corrections"].get<int>(), 1);
+  EXPECT_GT(full_stats["object_fusion"]["points"].get<int>(), 15);
   fs::remove_all(seq);
 }
 

@@ -102,8 +102,8 @@ class Tracker {
   bool Relocalise(Frame& frame);
   bool TrackLocalMap(Frame& frame);
   void AddObjectGuidedMatches(Frame& frame);
-  // The offered (keypoint, old point) matches agree on one pose in 3D and the frame's predicted
-  // pose explains fewer than half of them.
+  // The offered (keypoint, old point) matches agree on one pose (rigid_consensus.h) and the
+  // frame's pose explains fewer than half of them.
   bool ObjectPointsShowDrift(const Frame& frame, const std::vector<std::pair<int, MapPoint*>>& matches) const;
   void CountGuidedMatches(const Frame& frame);
   void UpdateLocalMap(Frame& frame);
@@ -163,6 +163,9 @@ class Tracker {
   std::vector<Keyframe*> local_keyframes_;
   std::vector<MapPoint*> local_points_;
   std::vector<MapPoint*> object_points_;  // points of the objects associated in the current frame
+  // Mapping modes: the objects' old points offered to this frame (keypoint, point), for the
+  // drift check after the first pose optimisation.
+  std::vector<std::pair<int, MapPoint*>> drift_candidates_;
   std::vector<TrackedFrameRecord> records_;
 };
 
