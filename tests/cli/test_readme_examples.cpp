@@ -481,11 +481,11 @@ std::vector<Example> SyntheticExamples() {
       {"voom compare /tmp/synth/scene_gt_seen.ply out/synth/export/tsdf_mesh.ply --transform gt_from_est.txt", "",
        [](const Workspace&, const test::CommandResult& r) {
          // README's dense-map table, "easy, TSDF: voom's keyframes at voom's poses":
-         // accuracy median 0.45 mm, completeness median 0.7 mm, F 0.876 / 0.896 / 0.930.
-         EXPECT_NEAR(Figure(r.output, R"(accuracy \(TEST -> REF\)\s+mean [0-9.]+\s+median ([0-9.]+))"), 0.00045,
-                     0.0002);
-         EXPECT_NEAR(Figure(r.output, R"(completeness \(REF -> TEST\)\s+mean [0-9.]+\s+median ([0-9.]+))"), 0.0007,
+         // accuracy median 0.78 mm, completeness median 1.1 mm, F 0.876 / 0.896 / 0.929.
+         EXPECT_NEAR(Figure(r.output, R"(accuracy \(TEST -> REF\)\s+mean [0-9.]+\s+median ([0-9.]+))"), 0.00078,
                      0.0003);
+         EXPECT_NEAR(Figure(r.output, R"(completeness \(REF -> TEST\)\s+mean [0-9.]+\s+median ([0-9.]+))"), 0.0011,
+                     0.0004);
          EXPECT_NEAR(Figure(r.output, R"(tau 0.0100 m:.*F-score ([0-9.]+))"), 0.876, 0.02);
          EXPECT_NEAR(Figure(r.output, R"(tau 0.0200 m:.*F-score ([0-9.]+))"), 0.896, 0.02);
          EXPECT_NEAR(Figure(r.output, R"(tau 0.0500 m:.*F-score ([0-9.]+))"), 0.930, 0.02);

@@ -315,13 +315,23 @@ TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {
   const auto first_ate =
       Eval("--groundtruth " + first + "/groundtruth.txt --estimate " + first_out + "/trajectory.txt --no-rpe");
   EXPECT_LT(first_ate["ate"]["rmse"].get<double>(), 0.019);
-  // Guided matches are made, most survive the first pose optimisation, and the map holds
-  // each point at most once per keyframe.
-  const auto guided = ReadJson(first_out + "/stats.json")["guided"];
+  // Objects full: tracking hands the objects' old points to mapping (no guided matches); on this
+  // chunk no drift is seen, and mapping fuses some of them into keyframes.
+  const auto first_stats = ReadJson(first_out + "/stats.json");
+  EXPECT_EQ(first_stats["guided"]["matches"].get<int>(), 0);
+  EXPECT_EQ(first_stats["object_fusion"]["drift_corrections"].get<int>(), 0);
+  EXPECT_GT(first_stats["object_fusion"]["keyframes"].get<int>(), 0);
+  CheckObservationsAreConsistent(LoadMapFile(first_out + "/map.voom"));
+  // Objects in odometry: guided matches are made, most survive the first pose optimisation, and
+  // the map holds each point at most once per keyframe.
+  const std::string odometry_out = TempDir("odometry_0_150");
+  const auto odometry_run = RunVoom("run --sequence " + first + " --out " + odometry_out + " --objects odometry");
+  ASSERT_EQ(odometry_run.exit_code, 0) << odometry_run.output;
+  const auto guided = ReadJson(odometry_out + "/stats.json")["guided"];
   EXPECT_GT(guided["matches"].get<int>(), 100);
   EXPECT_GT(guided["inliers_after_first_optimisation"].get<int>(), guided["matches"].get<int>() / 2);
   EXPECT_LE(guided["inliers_after_first_optimisation"].get<int>(), guided["matches"].get<int>());
-  CheckObservationsAreConsistent(LoadMapFile(first_out + "/map.voom"));
+  CheckObservationsAreConsistent(LoadMapFile(odometry_out + "/map.voom"));
   const std::string whole = test::DataPath("tum_fr1_rpy_0_400");
   const std::string out = TempDir("full_0_400");
   const auto r = RunVoom("run --sequence " + whole + " --out " + out + " --objects full");
