@@ -2,7 +2,6 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <iterator>
 #include <set>
 #include <unordered_set>
 
@@ -144,18 +143,15 @@ ObjectFusionResult FuseObjectPoints(Map& map, Keyframe* keyframe, const std::vec
   if (centre_shift.norm() > options.max_correction_translation || angle > options.max_correction_angle) return result;
   result.accepted = true;
   result.inliers = int(best.size());
-  result.cam_from_world = consensus.cam_from_world;
   // Drift: the keyframe's own pose explains too few of the verified old points. Otherwise the
   // map is already where the old points are, and only the matches consistent with both poses
   // are fused (no correction: moving the window by the fit's own noise would add error).
-  const std::vector<size_t> as_is = check.Inliers(keyframe->cam_from_world, pairs);
-  std::vector<size_t> agreed;
-  std::set_intersection(best.begin(), best.end(), as_is.begin(), as_is.end(), std::back_inserter(agreed));
+  const std::vector<size_t> agreed = check.Agreeing(consensus, keyframe->cam_from_world, pairs);
   result.drifted = double(agreed.size()) < options.drift_agreement * double(best.size());
   std::vector<size_t> fused = best;
   if (!result.drifted) {
     fused = agreed;
-  } else if (options.correct_window) {
+  } else {
     const int64_t newest_old = NewestOldKeyframe(keyframe, c, best, options);
     if (newest_old < 0) return ObjectFusionResult();
     result.world_correction = correction;

@@ -7,8 +7,6 @@
 
 namespace voom {
 
-double DepthInlierThreshold(double depth) { return 0.01 + 3 * 1.425e-3 * depth * depth; }
-
 Rigid3 FitRigid(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b) {
   Eigen::Matrix3Xd src(3, a.size()), dst(3, b.size());
   for (size_t i = 0; i < a.size(); ++i) {
@@ -33,6 +31,11 @@ PointPair MakePointPair(const FrameFeatures& f, size_t i, const Eigen::Vector3d&
 }
 
 namespace {
+
+// Loose 3D distance for the hypotheses, for a point measured at `depth` by an RGB-D camera:
+// 3 sigma of the depth noise (Kinect: sigma_z = 1.425e-3 z^2, Khoshelham & Elberink 2012) plus
+// 1 cm for the map point's own error.
+double DepthInlierThreshold(double depth) { return 0.01 + 3 * 1.425e-3 * depth * depth; }
 
 std::vector<size_t> Inliers3d(const Rigid3& cam_from_world, const std::vector<PointPair>& pairs) {
   std::vector<size_t> inliers;
@@ -104,13 +107,13 @@ RigidConsensus PoseConsensus::Find(const std::vector<PointPair>& pairs, int iter
   return best;
 }
 
-size_t PoseConsensus::Agreeing(const RigidConsensus& consensus, const Rigid3& cam_from_world,
-                               const std::vector<PointPair>& pairs) const {
+std::vector<size_t> PoseConsensus::Agreeing(const RigidConsensus& consensus, const Rigid3& cam_from_world,
+                                            const std::vector<PointPair>& pairs) const {
   const std::vector<size_t> as_is = Inliers(cam_from_world, pairs);
   std::vector<size_t> agreed;
   std::set_intersection(consensus.inliers.begin(), consensus.inliers.end(), as_is.begin(), as_is.end(),
                         std::back_inserter(agreed));
-  return agreed.size();
+  return agreed;
 }
 
 }  // namespace voom

@@ -515,7 +515,7 @@ bool Tracker::ObjectPointsShowDrift(const Frame& frame, const std::vector<std::p
   const RigidConsensus consensus = check.Find(pairs, 100, uint32_t(frame.id) * 2654435761u + 7u);
   if (consensus.inliers.size() < size_t(kMinDriftEvidence) || consensus.inliers.size() * 10 < pairs.size() * 3)
     return false;
-  const size_t agreeing = check.Agreeing(consensus, frame.cam_from_world, pairs);
+  const size_t agreeing = check.Agreeing(consensus, frame.cam_from_world, pairs).size();
   spdlog::debug("frame {}: {} object-guided candidates, pose consensus {}, {} agree with the frame's pose",
                 frame.id, pairs.size(), consensus.inliers.size(), agreeing);
   // Drift when the frame's pose explains fewer than half of them (as mapping's fusion decides).

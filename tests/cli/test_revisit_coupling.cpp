@@ -64,22 +64,32 @@ nlohmann::json ReadJson(const std::string& path) {
   return nlohmann::json::parse(in);
 }
 
-TEST(RevisitCoupling, ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarved) {
-  // 320 x 240 keeps the generator and the two runs to a couple of minutes; the full-size
-  // sequence behaves the same (README, the synthetic revisit ablation).
-  const std::string seq = (fs::path(test::BinaryDir()) / "test_tmp" /
-                           ("revisit_starved_" + std::to_string(::getpid()))).string();
+// A fresh `voom synth --preset revisit` at 320 x 240 (the generator and the runs take about a
+// minute; the full-size sequence behaves the same: README, the synthetic revisit ablation).
+std::string MakeRevisit(const std::string& name, const std::string& synth_flags) {
+  const std::string seq =
+      (fs::path(test::BinaryDir()) / "test_tmp" / (name + "_" + std::to_string(::getpid()))).string();
   fs::remove_all(seq);
-  const auto synth = RunVoom("synth --out " + seq + " --preset revisit --seed 2 --texture-loss --width 320 --height 240");
-  ASSERT_EQ(synth.exit_code, 0) << synth.output;
+  const auto synth = RunVoom("synth --out " + seq + " --preset revisit --width 320 --height 240 " + synth_flags);
+  EXPECT_EQ(synth.exit_code, 0) << synth.output;
+  return synth.exit_code == 0 ? seq : std::string();
+}
 
-  const std::string points_only = TempDir("points"), odometry = TempDir("odometry"), full = TempDir("full");
-  const auto a = RunVoom("run --sequence " + seq + " --out " + points_only + " --detections none");
-  ASSERT_EQ(a.exit_code, 0) << a.output;
-  const auto o = RunVoom("run --sequence " + seq + " --out " + odometry + " --objects odometry");
-  ASSERT_EQ(o.exit_code, 0) << o.output;
-  const auto b = RunVoom("run --sequence " + seq + " --out " + full);
-  ASSERT_EQ(b.exit_code, 0) << b.output;
+// `voom run` of `seq` into a new folder with `flags`; the folder, or "" after a failure.
+std::string RunOn(const std::string& seq, const std::string& label, const std::string& flags) {
+  const std::string out = TempDir(label);
+  const auto r = RunVoom("run --sequence " + seq + " --out " + out + " " + flags);
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  return r.exit_code == 0 ? out : std::string();
+}
+
+TEST(RevisitCoupling, ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarved) {
+  const std::string seq = MakeRevisit("revisit_starved", "--seed 2 --texture-loss");
+  ASSERT_FALSE(seq.empty());
+  const std::string points_only = RunOn(seq, "points", "--detections none");
+  const std::string odometry = RunOn(seq, "odometry", "--objects odometry");
+  const std::string full = RunOn(seq, "full", "");
+  ASSERT_FALSE(points_only.empty() || odometry.empty() || full.empty());
 
   const double points_error = RevisitError(seq + "/groundtruth.txt", points_only + "/trajectory.txt");
   const double odometry_error = RevisitError(seq + "/groundtruth.txt", odometry + "/trajectory.txt");
@@ -113,16 +123,11 @@ TEST(RevisitCoupling, ObjectGuidedFusionInMappingCorrectsTheDriftOfTheRevisit) {
   // centimetres from the old desk. With objects in mapping only (M: no guided matching in
   // tracking), the first keyframe back at the desk takes the objects' old points through
   // object-guided fusion, which finds the drift and moves the path since the old map onto it.
-  const std::string seq = (fs::path(test::BinaryDir()) / "test_tmp" /
-                           ("revisit_plain_" + std::to_string(::getpid()))).string();
-  fs::remove_all(seq);
-  const auto synth = RunVoom("synth --out " + seq + " --preset revisit --seed 1 --width 320 --height 240");
-  ASSERT_EQ(synth.exit_code, 0) << synth.output;
-  const std::string points_only = TempDir("points"), mapping = TempDir("mapping");
-  const auto a = RunVoom("run --sequence " + seq + " --out " + points_only + " --objects off");
-  ASSERT_EQ(a.exit_code, 0) << a.output;
-  const auto b = RunVoom("run --sequence " + seq + " --out " + mapping + " --objects mapping");
-  ASSERT_EQ(b.exit_code, 0) << b.output;
+  const std::string seq = MakeRevisit("revisit_plain", "--seed 1");
+  ASSERT_FALSE(seq.empty());
+  const std::string points_only = RunOn(seq, "points", "--objects off");
+  const std::string mapping = RunOn(seq, "mapping", "--objects mapping");
+  ASSERT_FALSE(points_only.empty() || mapping.empty());
   const double points_error = RevisitError(seq + "/groundtruth.txt", points_only + "/trajectory.txt");
   const double mapping_error = RevisitError(seq + "/groundtruth.txt", mapping + "/trajectory.txt");
   std::printf("[revisit] error at the end of the revisit: objects off %.4f m, objects in mapping %.4f m\n",

@@ -31,24 +31,22 @@ struct ObjectFusionOptions {
   // Points created within this many keyframes of the keyframe are not "old": recent
   // points are the projection search's business.
   int64_t min_age_keyframes = 5;
-  // Rigid correction of the recent window before the merge (see FuseObjectPoints); larger
-  // corrections than these are not drift but a wrong fit, and nothing is fused.
-  bool correct_window = true;
   // The keyframe counts as drifted when its own pose explains fewer than this fraction of the
-  // verified matches (their 3D inlier test).
+  // verified matches (the consensus's chi2 test).
   double drift_agreement = 0.5;
+  // Drift correction before the merge (see FuseObjectPoints): larger corrections than these
+  // are not drift but a wrong fit, and nothing is fused.
   double max_correction_translation = 0.3;  // m, at the keyframe's camera centre
   double max_correction_angle = 0.26;       // rad (15 degrees)
 };
 
 struct ObjectFusionResult {
   int matches = 0;   // descriptor matches offered to the check
-  int inliers = 0;   // consistent with the RANSAC pose
+  int inliers = 0;   // consistent with the consensus pose
   int added = 0;     // observations added to free keypoints
   int merged = 0;    // recent duplicates merged into old points
   bool accepted = false;
   bool drifted = false;   // the verified pose disagrees with the keyframe's (see drift_agreement)
-  Rigid3 cam_from_world;  // the RANSAC pose (valid when accepted)
   // The window correction (identity unless drifted): corrected_from_drifted, and what it moved.
   Rigid3 world_correction;
   double correction_shift = 0, correction_angle = 0;  // at the keyframe's camera centre: m, rad

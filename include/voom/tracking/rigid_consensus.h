@@ -41,11 +41,6 @@ struct RigidConsensus {
   double support = 0;           // summed weight of the inliers
 };
 
-// Loose 3D distance for the hypotheses, for a point measured at `depth` by an RGB-D camera:
-// 3 sigma of the depth noise (Kinect: sigma_z = 1.425e-3 z^2, Khoshelham & Elberink 2012) plus
-// 1 cm for the map point's own error.
-double DepthInlierThreshold(double depth);
-
 // Least-squares rigid transform b_from_a from >= 3 point pairs (Umeyama, no scale).
 Rigid3 FitRigid(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b);
 
@@ -61,10 +56,10 @@ class PoseConsensus {
   // inliers when there are fewer than 3 pairs or no hypothesis holds.
   RigidConsensus Find(const std::vector<PointPair>& pairs, int iterations, uint32_t seed) const;
 
-  // How many of `consensus`'s inliers are also inliers of `cam_from_world` (e.g. the pose the
-  // map gives the frame).
-  size_t Agreeing(const RigidConsensus& consensus, const Rigid3& cam_from_world,
-                  const std::vector<PointPair>& pairs) const;
+  // The inliers of `consensus` that are also inliers of `cam_from_world` (e.g. the pose the
+  // map gives the frame), ascending.
+  std::vector<size_t> Agreeing(const RigidConsensus& consensus, const Rigid3& cam_from_world,
+                               const std::vector<PointPair>& pairs) const;
 
  private:
   ProjectionIntrinsics intrinsics_;
