@@ -1,8 +1,9 @@
 #pragma once
 // Object landmarks inside the SLAM system: per-frame association of detections with the
 // object map, coarse-to-fine guidance of tracking (map points attached to associated
-// objects offered as matches) and of mapping (keyframes that share objects join local
-// BA), and the object map's keyframe updates after bundle adjustment.
+// objects offered as matches, or checked for drift) and of mapping (object-guided fusion;
+// keyframes that share objects join local BA), and the object map's keyframe updates after
+// bundle adjustment.
 //
 // The live Map holds what the objects share with the points: keyframe poses (the object map
 // is given them each time it refines) and the point-object links (MapPoint::object_id(),
@@ -23,7 +24,10 @@ namespace voom {
 class ObjectLandmarks : public ObjectGuide {
  public:
   // `mode` (config Objects.mode): off = objects are mapped but never touch the points,
-  // odometry / mapping / full = guidance in tracking / local BA / both.
+  // odometry = guided matches and object keyframes in tracking's local map, mapping =
+  // object-guided fusion and object-covisible keyframes in local BA, full = mapping's, with
+  // tracking checking the objects' old points for drift and asking for a keyframe
+  // (Tracker::AddObjectGuidedMatches; README, the VOOM ablation).
   ObjectLandmarks(const SystemConfig& config, Map& map);
 
   // Detections of the frame about to be tracked (nullptr: none).
