@@ -9,7 +9,8 @@
 #       (voom eval --write-alignment),
 #   (b) the same keyframes at the ground-truth poses (voom export --map --poses),
 #   (c) every frame at the ground-truth poses (voom export --sequence --poses),
-#   (d) every frame at voom's poses (--poses OUT/trajectory.txt, aligned as in (a)),
+#   (d) every tracked frame of voom's map at voom's poses (voom export --map --frames all,
+#       the poses of OUT/trajectory.txt; aligned as in (a)),
 # each against scene_gt_seen.ply (the true surface the sequence sees at 0.3-4 m); (a) also
 # against the whole scene_gt.ply.
 # Real (every TUM sequence in $VOOM_DATA_DIR, default ../shared/data, and the folders given):
@@ -105,7 +106,7 @@ for preset in "${preset_list[@]}"; do
   export_products "$W/voom" dense,tsdf --map "$W/run/map.voom"
   export_products "$W/kf_gt" dense,tsdf --map "$W/run/map.voom" --poses "$W/seq/groundtruth.txt"
   export_products "$W/all_gt" dense,tsdf --sequence "$W/seq" --poses "$W/seq/groundtruth.txt" --frame-step $step
-  export_products "$W/all_voom" dense,tsdf --sequence "$W/seq" --poses "$W/run/trajectory.txt" --frame-step $step
+  export_products "$W/all_voom" dense,tsdf --map "$W/run/map.voom" --frames all --frame-step $step
   log "compare $preset"
   for product in dense.ply tsdf_mesh.ply; do
     p="${product%%.*}"
@@ -130,7 +131,7 @@ for seq in "${SEQUENCES[@]}"; do
   export_products "$W/voom" dense --map "$W/run/map.voom" --sequence "$seq"
   export_products "$W/kf_gt" dense --map "$W/run/map.voom" --sequence "$seq" --poses "$seq/groundtruth.txt"
   export_products "$W/all_gt" dense --sequence "$seq" --poses "$seq/groundtruth.txt"
-  export_products "$W/all_voom" dense --sequence "$seq" --poses "$W/run/trajectory.txt"
+  export_products "$W/all_voom" dense --map "$W/run/map.voom" --sequence "$seq" --frames all
   log "compare $name"
   # fr1_rpy turns in place: the ATE alignment (positions only) leaves the rotation poorly
   # determined (16 degrees off on 0_150). The clouds are also compared from the first-frame
@@ -180,7 +181,7 @@ header = ("| case | accuracy median mm | accuracy p90 mm | completeness median m
           "F @ 1 cm | F @ 2 cm | F @ 5 cm |\n|---|---|---|---|---|---|---|---|")
 lines = ["## Synthetic scenes against scene_gt_seen.ply (full: against scene_gt.ply)", "", header]
 labels = {"voom": "voom keyframes, voom poses (ATE-aligned)", "voom_full": "same, against the whole scene_gt.ply",
-          "kf_gt": "voom keyframes, ground-truth poses", "all_voom": "every frame, voom poses (ATE-aligned)",
+          "kf_gt": "voom keyframes, ground-truth poses", "all_voom": "every tracked frame, voom poses (--frames all, ATE-aligned)",
           "all_gt": "every frame, ground-truth poses"}
 for preset in ("easy", "hard"):
     ev = load(f"synth_{preset}_eval")

@@ -84,4 +84,21 @@ MapData MapFromSequence(const TumSequence& sequence, const SystemConfig& config,
   return map;
 }
 
+void UseTrackedFrames(int frame_step, MapData* map) {
+  if (frame_step < 1) throw ConfigError("export option --frame-step must be >= 1");
+  if (map->frames.empty()) throw InputError(map->MessagePrefix() + "the map holds no tracked frames for --frames all");
+  std::vector<KeyframeData> frames;
+  for (size_t i = 0; i < map->frames.size(); i += size_t(frame_step)) {
+    const FrameData& f = map->frames[i];
+    KeyframeData keyframe;
+    keyframe.id = int64_t(i);
+    keyframe.timestamp = f.timestamp;
+    keyframe.world_from_cam = f.world_from_cam;
+    keyframe.rgb_path = f.rgb_path;
+    keyframe.depth_path = f.depth_path;
+    frames.push_back(std::move(keyframe));
+  }
+  map->keyframes = std::move(frames);
+}
+
 }  // namespace voom

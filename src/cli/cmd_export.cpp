@@ -24,7 +24,8 @@ struct ExportArgs {
   std::string poses;        // TUM trajectory replacing voom's poses
   std::string config;       // camera file of --sequence without --map
   double max_dt = 0.02;     // pose lookup tolerance, seconds
-  int frame_step = 1;       // --sequence without --map: every N-th frame
+  std::string frames = "keyframes";  // with --map: what the depth products fuse, keyframes or all
+  int frame_step = 1;       // every N-th frame (--frames all, or --sequence without --map)
   std::string out;
   std::string what = "all";
   ExportOptions options;
@@ -47,12 +48,23 @@ std::vector<ExportProduct> DepthProducts(const std::string& what, bool has_map) 
   return products;
 }
 
+// "every frame", "every 2nd frame", "every 3rd frame", "every 5th frame", ...
+std::string EveryNth(int n, const std::string& what) {
+  if (n == 1) return "every " + what;
+  const int tens = n % 100, units = n % 10;
+  const char* suffix = (tens >= 11 && tens <= 13) ? "th" : units == 1 ? "st" : units == 2 ? "nd" : units == 3 ? "rd" : "th";
+  return "every " + std::to_string(n) + suffix + " " + what;
+}
+
 int RunExport(const ExportArgs& args) {
   // Parse everything that can be wrong on the command line before reading the map.
   const bool from_sequence = args.map_path.empty();
   if (from_sequence && (args.sequence.empty() || args.poses.empty()))
     throw InputError("voom export: give --map MAP, or --sequence DIR with --poses TRAJ (a dense map of every frame)");
   if (!(args.max_dt > 0)) throw InputError("voom export: --max-dt must be positive");
+  const bool every_frame = from_sequence || args.frames == "all";
+  if (!from_sequence && args.frames != "all" && args.frame_step != 1)
+    throw InputError("voom export: --frame-step picks among every frame; with --map it needs --frames all");
   const std::vector<ExportProduct> products =
       args.poses.empty() ? ParseExportProducts(args.what) : DepthProducts(args.what, !from_sequence);
   args.options.Check();
@@ -68,11 +80,15 @@ int RunExport(const ExportArgs& args) {
     const SystemConfig config = SystemConfig::Load(config_path);
     map = MapFromSequence(sequence, config, trajectory, args.poses, args.max_dt, args.frame_step, &substitution);
     map.camera.Check(config_path + " (the camera)");
-    source = args.sequence + " (every " + (args.frame_step == 1 ? std::string("frame") : std::to_string(args.frame_step) + "th frame") + ")";
+    source = args.sequence + " (" + EveryNth(args.frame_step, "frame") + ")";
   } else {
     FinishPendingOutputs(args.map_path);
     map = LoadMapFile(args.map_path);
     map.camera.Check(args.map_path + " (the map's camera)");
+    if (every_frame) {
+      UseTrackedFrames(args.frame_step, &map);
+      source += " (" + EveryNth(args.frame_step, "tracked frame") + ")";
+    }
     if (!args.poses.empty()) substitution = ReplaceKeyframePoses(trajectory, args.poses, args.max_dt, &map);
   }
   bool needs_images = false;
@@ -82,11 +98,11 @@ int RunExport(const ExportArgs& args) {
   const std::string sequence_dir = needs_images ? ResolveSequenceDir(map, args.sequence) : args.sequence;
   ExportOptions options = args.options;
   options.show_progress = !args.quiet;
-  std::fprintf(stderr, "voom export: %s: %zu keyframes, %zu map points, %zu objects -> %s\n", source.c_str(),
-               map.keyframes.size(), map.points.size(), map.objects.size(), args.out.c_str());
+  std::fprintf(stderr, "voom export: %s: %zu %s, %zu map points, %zu objects -> %s\n", source.c_str(),
+               map.keyframes.size(), every_frame ? "frames" : "keyframes", map.points.size(), map.objects.size(), args.out.c_str());
   if (!args.poses.empty()) {
     std::fprintf(stderr, "voom export: poses from %s (%zu %s, %zu without a pose within %.3g s left out)\n",
-                 args.poses.c_str(), substitution.replaced, from_sequence ? "frames" : "keyframes", substitution.dropped,
+                 args.poses.c_str(), substitution.replaced, every_frame ? "frames" : "keyframes", substitution.dropped,
                  args.max_dt);
   }
   // The products' files replace the previous export's together; other products' files stay.
@@ -135,7 +151,13 @@ void AddExportCommand(CLI::App& app, CommandAction& action) {
       ->check(CLI::ExistingFile);
   sub->add_option("--max-dt", args->max_dt, "--poses: largest time gap to a trajectory pose, seconds")
       ->capture_default_str();
-  sub->add_option("--frame-step", args->frame_step, "--sequence without --map: use every N-th frame")
+  sub->add_option("--frames", args->frames,
+                  "with --map: what dense, octomap and tsdf fuse: the keyframes, or all tracked frames at their final "
+                  "poses (as in trajectory.txt; more complete, slower)")
+      ->check(CLI::IsMember({"keyframes", "all"}))
+      ->capture_default_str();
+  sub->add_option("--frame-step", args->frame_step,
+                  "use every N-th frame (--frames all, or --sequence without --map)")
       ->capture_default_str();
   sub->add_option("--config", args->config,
                   "--sequence without --map: camera file (default: DIR/camera.yaml)")

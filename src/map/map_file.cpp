@@ -43,6 +43,10 @@ void serialize(Archive& ar, KeyframeData& k) {
      k.keypoint_point_ids, k.parent_id);
 }
 template <class Archive>
+void serialize(Archive& ar, FrameData& f) {
+  ar(f.timestamp, f.world_from_cam, f.rgb_path, f.depth_path);
+}
+template <class Archive>
 void serialize(Archive& ar, PointObservationData& o) {
   ar(o.keyframe_id, o.keypoint_index);
 }
@@ -82,10 +86,12 @@ template <class Archive>
 void serialize(Archive& ar, ObjectData& o) {
   ar(o.id, o.category, o.center, o.axes, o.rotation, o.score, o.observations, o.map_point_ids);
 }
+// Version 1 ends after the objects; version 2 adds the tracked frames.
 template <class Archive>
-void serialize(Archive& ar, MapData& m) {
+void SerializeMap(Archive& ar, MapData& m, uint32_t version) {
   ar(m.camera, m.depth_map_factor, m.bf, m.sequence_dir, m.keyframes, m.points, m.covisibility,
      m.object_covisibility, m.objects);
+  if (version >= 2) ar(m.frames);
 }
 
 namespace {
@@ -156,6 +162,7 @@ template <> constexpr const char* kListName<PointObservationData> = "point obser
 template <> constexpr const char* kListName<CovisibilityEdgeData> = "covisibility edges";
 template <> constexpr const char* kListName<ObjectObservationData> = "object observations";
 template <> constexpr const char* kListName<ObjectData> = "objects";
+template <> constexpr const char* kListName<FrameData> = "tracked frames";
 
 // Fewest payload bytes a T can take: the size of a default T (empty lists and strings).
 template <class T>
@@ -216,6 +223,11 @@ void CheckMapContents(const MapData& map, const std::string& path) {
       if (!finite({p.u, p.v, p.angle, p.depth, p.u_right})) bad(where + "a keypoint is not finite");
     }
   }
+  for (size_t i = 0; i < map.frames.size(); ++i) {
+    const FrameData& f = map.frames[i];
+    if (!std::isfinite(f.timestamp) || !f.world_from_cam.IsFinite())
+      bad("tracked frame " + std::to_string(i) + ": timestamp or pose is not finite");
+  }
   for (size_t i = 0; i < map.points.size(); ++i) {
     const MapPointData& p = map.points[i];
     if (!p.position.allFinite() || !p.normal.allFinite() || !finite({p.min_distance, p.max_distance}))
@@ -267,7 +279,7 @@ void SaveMapFile(const std::string& path, const MapData& map) {
   std::ostringstream payload_stream(std::ios::binary);
   {
     cereal::BinaryOutputArchive ar(payload_stream);
-    ar(map);
+    SerializeMap(ar, const_cast<MapData&>(map), kMapFileVersion);  // saving only reads it
   }
   const std::string payload = payload_stream.str();
   const uint32_t version = kMapFileVersion;
@@ -297,16 +309,17 @@ MapData ParseMapFile(const std::string& bytes, const std::string& path) {
   std::memcpy(&version, bytes.data() + sizeof(kMagic), sizeof(version));
   std::memcpy(&size, bytes.data() + sizeof(kMagic) + sizeof(version), sizeof(size));
   std::memcpy(&checksum, bytes.data() + sizeof(kMagic) + sizeof(version) + sizeof(size), sizeof(checksum));
-  if (version != kMapFileVersion)
-    throw InputError(path + ": map file version " + std::to_string(version) + " is not supported (this voom reads version " +
-                     std::to_string(kMapFileVersion) + "); re-run `voom run` to rebuild the map");
+  if (version < kOldestMapFileVersion || version > kMapFileVersion)
+    throw InputError(path + ": map file version " + std::to_string(version) + " is not supported (this voom reads versions " +
+                     std::to_string(kOldestMapFileVersion) + " to " + std::to_string(kMapFileVersion) +
+                     "); re-run `voom run` to rebuild the map");
   if (bytes.size() - header != size) throw InputError(path + ": map file is truncated or has trailing data (corrupted)");
   const std::string_view payload = std::string_view(bytes).substr(header);
   if (Fnv1a(payload) != checksum) throw InputError(path + ": map file checksum mismatch (corrupted)");
   MapData map;
   try {
     BoundedInputArchive ar(payload);
-    ar(map);
+    SerializeMap(ar, map, version);
     if (ar.left() != 0) throw PayloadError(std::to_string(ar.left()) + " bytes after the map's last section");
   } catch (const std::exception& e) {
     throw InputError(path + ": map file payload is corrupted (" + std::string(e.what()) + ")");

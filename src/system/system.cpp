@@ -313,7 +313,7 @@ std::vector<StampedPose> System::Trajectory() const {
   impl_->Quiesce();
   std::lock_guard<std::mutex> lock(impl_->map.mutex());
   std::vector<StampedPose> out;
-  for (const auto& [t, world_from_cam] : impl_->tracker.WorldFromCamTrajectory()) out.push_back({t, world_from_cam});
+  for (const FrameData& f : impl_->tracker.TrackedFrames()) out.push_back({f.timestamp, f.world_from_cam});
   return out;
 }
 
@@ -369,6 +369,7 @@ MapData System::ExportMap() const {
   {
     std::lock_guard<std::mutex> lock(impl_->map.mutex());
     data = impl_->map.ToData();
+    data.frames = impl_->tracker.TrackedFrames();
   }
   data.camera = impl_->config.camera;
   data.depth_map_factor = impl_->config.depth_map_factor;

@@ -142,7 +142,7 @@ TrackState Tracker::Track(double timestamp, const cv::Mat& color, const cv::Mat&
   }
   if (ok && frame.has_pose) {
     Keyframe* reference = frame.reference_keyframe ? frame.reference_keyframe : reference_keyframe_;
-    records_.push_back({timestamp, reference, frame.cam_from_world * reference->WorldFromCam()});
+    records_.push_back({timestamp, reference, frame.cam_from_world * reference->WorldFromCam(), rgb_path, depth_path});
   }
   if (created_keyframe_ && object_guide_) object_guide_->OnKeyframe(created_keyframe_, frame);
   lock.unlock();
@@ -842,8 +842,8 @@ bool Tracker::Relocalise(Frame& frame) {
   return false;
 }
 
-std::vector<std::pair<double, Rigid3>> Tracker::WorldFromCamTrajectory() const {
-  std::vector<std::pair<double, Rigid3>> out;
+std::vector<FrameData> Tracker::TrackedFrames() const {
+  std::vector<FrameData> out;
   out.reserve(records_.size());
   for (const auto& r : records_) {
     Keyframe* kf = r.reference;
@@ -855,7 +855,7 @@ std::vector<std::pair<double, Rigid3>> Tracker::WorldFromCamTrajectory() const {
     }
     if (!kf) continue;
     const Rigid3 cam_from_world = cam_from_kf * kf->cam_from_world;
-    out.emplace_back(r.timestamp, cam_from_world.Inverse());
+    out.push_back({r.timestamp, cam_from_world.Inverse(), r.rgb_path, r.depth_path});
   }
   return out;
 }

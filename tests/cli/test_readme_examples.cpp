@@ -458,6 +458,13 @@ std::vector<Example> SyntheticExamples() {
          EXPECT_GT(ReadPlyHeader(ws.Path("out/synth/export/tsdf_mesh.ply")).faces, 10000);
          EXPECT_FALSE(fs::exists(ws.Path("out/synth/export/octomap.bt")));  // not asked for
        }},
+      // Every third frame: a third of the time (the check below needs the coverage, not every frame).
+      {"voom export --map out/synth/map.voom --frames all --out out/synth/export_all --what dense,tsdf", "--frame-step 3",
+       [](const Workspace& ws, const test::CommandResult& r) {
+         EXPECT_NE(r.output.find("(every 3rd tracked frame): 100 frames"), std::string::npos) << r.output;
+         EXPECT_GT(ReadPlyHeader(ws.Path("out/synth/export_all/tsdf_mesh.ply")).faces,
+                   ReadPlyHeader(ws.Path("out/synth/export/tsdf_mesh.ply")).faces);
+       }},
       {"voom export --sequence /tmp/synth --poses /tmp/synth/groundtruth.txt --out out/reference --what dense,tsdf",
        "--frame-step 30",
        [](const Workspace& ws, const test::CommandResult&) {
@@ -489,6 +496,14 @@ std::vector<Example> SyntheticExamples() {
          EXPECT_NEAR(Figure(r.output, R"(tau 0.0100 m:.*F-score ([0-9.]+))"), 0.876, 0.02);
          EXPECT_NEAR(Figure(r.output, R"(tau 0.0200 m:.*F-score ([0-9.]+))"), 0.896, 0.02);
          EXPECT_NEAR(Figure(r.output, R"(tau 0.0500 m:.*F-score ([0-9.]+))"), 0.930, 0.02);
+       }},
+      {"voom compare /tmp/synth/scene_gt_seen.ply out/synth/export_all/tsdf_mesh.ply --transform gt_from_est.txt "
+       "--min-fscore 0.9",
+       "",
+       [](const Workspace&, const test::CommandResult& r) {
+         // README: every frame 0.989 / 0.997 / 1.000 (every third frame here, as above).
+         EXPECT_GT(Figure(r.output, R"(tau 0.0100 m:.*F-score ([0-9.]+))"), 0.95);
+         EXPECT_GT(Figure(r.output, R"(tau 0.0200 m:.*F-score ([0-9.]+))"), 0.98);
        }},
       {"voom compare REF.ply TEST.pcd --tau 0.01,0.02,0.05 --json", "",
        [](const Workspace&, const test::CommandResult& r) {

@@ -175,6 +175,14 @@ MapData MakeMap(uint32_t seed) {
     for (int p = 0; p < 4 * o; ++p) obj.map_point_ids.push_back(1000 + 3 * p);
     map.objects.push_back(obj);
   }
+  for (int f = 0; f < 7; ++f) {
+    FrameData frame;
+    frame.timestamp = 1305031229.528748 + 0.033 * f;
+    frame.world_from_cam = Rigid3(RandomQuaternion(rng), Eigen::Vector3d(u(rng), u(rng), u(rng)));
+    frame.rgb_path = "rgb/" + std::to_string(frame.timestamp) + ".png";
+    frame.depth_path = f == 3 ? "" : "depth/" + std::to_string(frame.timestamp) + ".png";
+    map.frames.push_back(frame);
+  }
   return map;
 }
 
@@ -260,6 +268,15 @@ void ExpectSameMap(const MapData& a, const MapData& b) {
       EXPECT_EQ(x.observations[k].ellipse, y.observations[k].ellipse);
       EXPECT_EQ(x.observations[k].box, y.observations[k].box);
     }
+  }
+  ASSERT_EQ(a.frames.size(), b.frames.size());
+  for (size_t f = 0; f < a.frames.size(); ++f) {
+    const FrameData &x = a.frames[f], &y = b.frames[f];
+    EXPECT_TRUE(Same(x.timestamp, y.timestamp)) << "frame " << f;
+    EXPECT_EQ(x.world_from_cam.rotation().coeffs(), y.world_from_cam.rotation().coeffs()) << "frame " << f;
+    EXPECT_EQ(x.world_from_cam.translation(), y.world_from_cam.translation()) << "frame " << f;
+    EXPECT_EQ(x.rgb_path, y.rgb_path);
+    EXPECT_EQ(x.depth_path, y.depth_path);
   }
 }
 
@@ -407,9 +424,12 @@ TEST_F(DamagedMapFile, OtherVersionsAreRejectedWithBothNumbers) {
     const std::string msg = LoadErrorOf(bad_);
     EXPECT_TRUE(Contains(msg, bad_)) << msg;
     EXPECT_TRUE(Contains(msg, "version " + std::to_string(version))) << msg;
-    EXPECT_TRUE(Contains(msg, "version " + std::to_string(kMapFileVersion))) << msg;
+    EXPECT_TRUE(Contains(msg, "versions " + std::to_string(kOldestMapFileVersion) + " to " +
+                                  std::to_string(kMapFileVersion)))
+        << msg;
   }
 }
+
 
 TEST_F(DamagedMapFile, WrongSizeOrTrailingBytesAreRejected) {
   WriteBytes(bad_, bytes_ + "extra");
@@ -472,9 +492,8 @@ uint64_t Checksum(const std::string& payload) {
 }
 
 // A whole map file around `payload`, with its size and checksum recomputed.
-std::string FileAround(const std::string& payload) {
+std::string FileAround(const std::string& payload, uint32_t version = kMapFileVersion) {
   std::string file = "VOOMMAP1";
-  const uint32_t version = kMapFileVersion;
   const uint64_t size = payload.size(), checksum = Checksum(payload);
   file.append(reinterpret_cast<const char*>(&version), 4);
   file.append(reinterpret_cast<const char*>(&size), 8);
@@ -486,6 +505,22 @@ std::string PayloadOf(const MapData& map) {
   const std::string path = test::TempDir("crafted") + "/map.voom";
   SaveMapFile(path, map);
   return ReadBytes(path).substr(kHeaderBytes);
+}
+
+// A version-1 file (written before the tracked frames existed: the same payload without
+// the frames list at its end) still loads, everything but the frames intact.
+TEST_F(DamagedMapFile, VersionOneMapsLoadWithoutTrackedFrames) {
+  static_assert(kMapFileVersion == 2, "update this test for the new version");
+  MapData map = MakeMap(9);
+  map.frames.clear();
+  SaveMapFile(good_, map);
+  std::string payload = ReadBytes(good_).substr(kHeaderBytes);
+  ASSERT_GE(payload.size(), 8u);
+  payload.resize(payload.size() - 8);  // the frames list's count, zero
+  WriteBytes(bad_, FileAround(payload, 1));
+  const MapData loaded = LoadMapFile(bad_);
+  ExpectSameMap(map, loaded);
+  EXPECT_TRUE(loaded.frames.empty());
 }
 
 // Offset of the keyframe count in the payload: camera (9 doubles, 2 ints), depth factor,
@@ -717,6 +752,8 @@ TEST(MapFileContents, UnusableValuesAreRefusedNamingTheEntry) {
       {[](MapData& m) { m.objects[1].axes.z() = 0; }, "object 8 (entry 1): centre, axes"},
       {[](MapData& m) { m.objects[2].rotation.coeffs().setZero(); }, "object 9 (entry 2)"},
       {[&](MapData& m) { m.objects[0].observations[1].ellipse[2] = inf; }, "object 7 (entry 0): an observation"},
+      {[&](MapData& m) { m.frames[4].world_from_cam = Rigid3(Eigen::Quaterniond::Identity(), {0, inf, 0}); },
+       "tracked frame 4: timestamp or pose"},
   };
   for (const Case& c : cases) {
     MapData map = MakeMap(2);

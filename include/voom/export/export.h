@@ -100,6 +100,12 @@ MapData MapFromSequence(const TumSequence& sequence, const SystemConfig& config,
                         const std::vector<StampedPose>& trajectory, const std::string& trajectory_path,
                         double max_dt, int frame_step, PoseSubstitution* substitution);
 
+// Dense products of every tracked frame at voom's own poses (`voom export --frames all`):
+// map->keyframes becomes every `frame_step`-th of the map's tracked frames (pose and image
+// paths only; the depth products read nothing else of a keyframe). Map points and objects
+// stay, in the same frame. Throws InputError when the map holds no tracked frames.
+void UseTrackedFrames(int frame_step, MapData* map);
+
 // The sequence folder holding the keyframe images: `override_dir` when not empty, else
 // the map's sequence_dir. Throws InputError when it does not exist.
 std::string ResolveSequenceDir(const MapData& map, const std::string& override_dir);

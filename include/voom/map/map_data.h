@@ -57,6 +57,16 @@ struct CovisibilityEdgeData {
   int32_t weight = 0;  // shared map points (or shared objects for the object graph)
 };
 
+// One tracked frame (keyframe or not) at its final pose: its reference keyframe's pose
+// after the last bundle adjustment composed with the frame's pose relative to it, as in
+// trajectory.txt. The dense products of every frame (`voom export --frames all`) use them.
+struct FrameData {
+  double timestamp = 0;
+  Rigid3 world_from_cam;
+  std::string rgb_path;     // relative to the sequence folder
+  std::string depth_path;   // relative to the sequence folder
+};
+
 struct MapData {
   PinholeCamera camera;          // with the original distortion
   double depth_map_factor = 5000;
@@ -67,6 +77,7 @@ struct MapData {
   std::vector<CovisibilityEdgeData> covisibility;         // point covisibility graph
   std::vector<CovisibilityEdgeData> object_covisibility;  // keyframes sharing objects
   std::vector<ObjectData> objects;
+  std::vector<FrameData> frames;  // every tracked frame, in time order
   // Where the map came from (the file LoadMapFile read), for messages; not saved.
   std::string source;
   // "FILE: " for messages about the map's contents, or "" for a map built in memory.
@@ -77,9 +88,10 @@ struct MapData {
 
 // map.voom: magic "VOOMMAP1", format version, payload size, FNV-1a checksum, then a
 // cereal binary payload. Written atomically.
-constexpr uint32_t kMapFileVersion = 1;
+constexpr uint32_t kMapFileVersion = 2;        // written; 2 adds the tracked frames
+constexpr uint32_t kOldestMapFileVersion = 1;  // still read (without tracked frames)
 void SaveMapFile(const std::string& path, const MapData& map);
-// Throws InputError naming the file: missing, not a map, other version, corrupted (a
+// Throws InputError naming the file: missing, not a map, unknown version, corrupted (a
 // length prefix beyond the bytes left is refused before allocating), or contents no
 // reader can use (the camera as a camera file is checked, non-finite poses, keypoint
 // lists of different lengths, objects with non-positive axes).

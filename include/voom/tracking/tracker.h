@@ -59,6 +59,7 @@ struct TrackedFrameRecord {
   double timestamp = 0;
   Keyframe* reference = nullptr;
   Rigid3 cam_from_reference;
+  std::string rgb_path, depth_path;  // relative to the sequence folder
 };
 
 class Tracker {
@@ -82,9 +83,9 @@ class Tracker {
   // Keyframe created by the last Track() call, or nullptr.
   Keyframe* LastCreatedKeyframe() const { return created_keyframe_; }
 
-  // Final trajectory, poses through the keyframes' current (optimised) poses. Call with
-  // local mapping finished.
-  std::vector<std::pair<double, Rigid3>> WorldFromCamTrajectory() const;
+  // Every tracked frame at its final pose, through its reference keyframe's current
+  // (optimised) pose, with its image paths. Call with local mapping finished.
+  std::vector<FrameData> TrackedFrames() const;
 
   size_t num_relocalisations() const { return num_relocalisations_; }
   const GuidedMatchStats& guided_stats() const { return guided_stats_; }
