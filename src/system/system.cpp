@@ -406,6 +406,7 @@ RunStats System::Stats() const {
   for (double n : guided.local_map_keyframes) s.local_map_object_keyframes += size_t(n);
   s.local_map_object_keyframes_median = median(guided.local_map_keyframes);
   s.guided_drift_frames = guided.drift_frames;
+  s.guided_snaps = guided.snaps;
   const LocalMapper::ObjectFusionStats& fusion = impl_->mapper.object_fusion_stats();
   s.object_fusion_keyframes = fusion.keyframes;
   s.object_fusion_points = fusion.points;

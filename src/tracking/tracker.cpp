@@ -469,62 +469,102 @@ void Tracker::AddObjectGuidedMatches(Frame& frame) {
       offered.push_back({free_keypoints[k], p});
     }
   }
-  if (object_guide_->FusesInMapping()) {
-    // Mapping fuses the objects' old points itself (object_point_fusion.h) and corrects the
-    // drift of the recent map before it links them. Here they only tell drift: checked against
-    // the pose of the first optimisation (TrackLocalMap), they are neither matched nor do their
-    // keyframes join the local map. Pulled in while the recent map has drifted, they would split
-    // the pose between the two maps (bench/synth_revisit.sh: F 1.18x points only with them,
-    // 0.63x without; README, the VOOM ablation).
-    drift_candidates_ = std::move(offered);
-    object_points_.clear();
-    return;
-  }
-  for (const auto& [keypoint, p] : offered) {
-    // Accept only matches consistent with the predicted pose (generous window), so a
-    // wrong descriptor match inside the box cannot pull the pose away.
-    // The gate is the frame-to-frame search window at the keypoint's level, and the
-    // level must agree with the one the point's distance predicts.
-    const Eigen::Vector3d pc = frame.cam_from_world * p->position;
-    if (pc.z() <= 0) continue;
-    const cv::KeyPoint& kp = frame.features.keypoints_undistorted[size_t(keypoint)];
-    const float distance = float((p->position - frame.cam_from_world.Inverse().translation()).norm());
-    if (std::abs(kp.octave - p->PredictScale(distance, frame.features.scales)) > 1) continue;
-    const Eigen::Vector2d uv = pinhole_.ProjectUndistorted(pc);
-    const double du = uv.x() - kp.pt.x, dv = uv.y() - kp.pt.y;
-    const double gate = 2.0 * kFrameToFrameRadius * frame.features.scales.scale_factors[size_t(kp.octave)];
-    if (du * du + dv * dv > gate * gate) continue;
-    if (frame.features.HasDepth(size_t(keypoint)) &&
-        std::abs(frame.features.depth[size_t(keypoint)] - pc.z()) > 0.1 * pc.z())
-      continue;
-    frame.points[size_t(keypoint)] = p;
-    frame.guided[size_t(keypoint)] = true;
-  }
+  // Checked against the pose of the first optimisation (TrackLocalMap), not matched blindly.
+  // Pulled in while the recent map has drifted, they would split the pose between the two
+  // maps (bench/synth_revisit.sh: F 1.18x points only with them, 0.63x without; README, the
+  // VOOM ablation).
+  drift_candidates_ = std::move(offered);
+  // Mapping fuses the objects' old points itself (object_point_fusion.h) and corrects the
+  // drift of the recent map before it links them: in F their keyframes stay out of the
+  // tracker's local map too.
+  if (object_guide_->FusesInMapping()) object_points_.clear();
 }
 
-bool Tracker::ObjectPointsShowDrift(const Frame& frame, const std::vector<std::pair<int, MapPoint*>>& matches) const {
+Tracker::ObjectPointCheck Tracker::CheckObjectPoints(const Frame& frame,
+                                                     const std::vector<std::pair<int, MapPoint*>>& matches) const {
+  ObjectPointCheck out;
   std::vector<PointPair> pairs;
-  for (const auto& [keypoint, p] : matches) {
+  std::vector<size_t> match_of_pair;
+  for (size_t m = 0; m < matches.size(); ++m) {
+    const auto& [keypoint, p] = matches[m];
     if (!frame.features.HasDepth(size_t(keypoint))) continue;
     // Scored by age, as in mapping's object-guided fusion (object_point_fusion.h).
     const double age = last_keyframe_ ? double(std::max<int64_t>(1, last_keyframe_->id - p->first_keyframe_id)) : 1.0;
     pairs.push_back(MakePointPair(frame.features, size_t(keypoint), p->position, pinhole_, age));
+    match_of_pair.push_back(m);
   }
-  if (pairs.size() < size_t(kMinDriftEvidence)) return false;
   const PoseConsensus check(intrinsics_, PoseOptimizerOptions::FromTracking(config_.tracking));
-  const RigidConsensus consensus = check.Find(pairs, 100, uint32_t(frame.id) * 2654435761u + 7u);
-  if (consensus.inliers.size() < size_t(kMinDriftEvidence) || consensus.inliers.size() * 10 < pairs.size() * 3)
-    return false;
-  const size_t agreeing = check.Agreeing(consensus, frame.cam_from_world, pairs).size();
-  spdlog::debug("frame {}: {} object-guided candidates, pose consensus {}, {} agree with the frame's pose",
-                frame.id, pairs.size(), consensus.inliers.size(), agreeing);
-  // Drift when the frame's pose explains fewer than half of them (as mapping's fusion decides).
-  return 2 * agreeing < consensus.inliers.size();
+  const auto to_matches = [&](const std::vector<size_t>& pair_indices) {
+    std::vector<size_t> m;
+    for (size_t i : pair_indices) m.push_back(match_of_pair[i]);
+    return m;
+  };
+  if (pairs.size() >= size_t(kMinDriftEvidence)) {
+    const RigidConsensus consensus = check.Find(pairs, 100, uint32_t(frame.id) * 2654435761u + 7u);
+    if (consensus.inliers.size() >= size_t(kMinDriftEvidence) && consensus.inliers.size() * 10 >= pairs.size() * 3) {
+      out.decided = true;
+      out.cam_from_world = consensus.cam_from_world;
+      out.consensus = to_matches(consensus.inliers);
+      out.agreeing = to_matches(check.Agreeing(consensus, frame.cam_from_world, pairs));
+      // Drift when the frame's pose explains fewer than half of them (as mapping's fusion decides).
+      out.drift = 2 * out.agreeing.size() < out.consensus.size();
+      spdlog::debug("frame {}: {} object-guided candidates, pose consensus {}, {} agree with the frame's pose",
+                    frame.id, pairs.size(), out.consensus.size(), out.agreeing.size());
+      return out;
+    }
+  }
+  // Too few to tell a pose: those the frame's pose explains.
+  out.agreeing = to_matches(check.Inliers(frame.cam_from_world, pairs));
+  return out;
+}
+
+void Tracker::GuideByObjectPoints(Frame& frame, const ObjectPointCheck& check) {
+  if (check.drift) {
+    SnapToOldMap(frame, check);
+    return;
+  }
+  for (size_t m : check.agreeing) {
+    const auto& [keypoint, p] = drift_candidates_[m];
+    if (frame.points[size_t(keypoint)]) continue;
+    frame.points[size_t(keypoint)] = p;
+    frame.outliers[size_t(keypoint)] = false;
+    frame.guided[size_t(keypoint)] = true;
+  }
+}
+
+// The objects' old points agree on a pose the recent map does not give: the recent map has
+// drifted since the camera was last here. Without mapping to move it back (objects in odometry
+// only), the frame leaves it: it takes the old points' pose and matches, and the keyframes made
+// since the old points were last seen stay out of the local map, so the next frames track the
+// old map alone instead of being torn between the two. The last frame moves with the
+// correction, so the motion model carries on in the old map's world.
+void Tracker::SnapToOldMap(Frame& frame, const ObjectPointCheck& check) {
+  int64_t newest_old_observer = -1;
+  for (size_t m : check.consensus) {
+    for (const auto& [kf, index] : drift_candidates_[m].second->observations)
+      newest_old_observer = std::max(newest_old_observer, kf->id);
+  }
+  const Rigid3 drifted_from_corrected = frame.cam_from_world.Inverse() * check.cam_from_world;
+  if (last_frame_.has_pose) last_frame_.cam_from_world = last_frame_.cam_from_world * drifted_from_corrected;
+  frame.cam_from_world = check.cam_from_world;
+  frame.ResetMatches();
+  for (size_t m : check.consensus) {
+    const auto& [keypoint, p] = drift_candidates_[m];
+    frame.points[size_t(keypoint)] = p;
+    frame.guided[size_t(keypoint)] = true;
+  }
+  if (last_keyframe_ && newest_old_observer < last_keyframe_->id) {
+    stale_after_id_ = newest_old_observer;
+    stale_until_id_ = last_keyframe_->id;
+  }
+  ++guided_stats_.snaps;
+  spdlog::debug("frame {}: snapped onto the old map ({:.1f} mm), keyframes {}..{} left out of the local map", frame.id,
+                1000 * drifted_from_corrected.translation().norm(), stale_after_id_ + 1, stale_until_id_);
 }
 
 void Tracker::CountGuidedMatches(const Frame& frame) {
-  // Called after the first pose optimisation dropped its outliers: a guided match still
-  // present survived the chi-square test.
+  // Called after the object points' check (TrackLocalMap): the guided matches it let in passed
+  // the first optimisation's chi-square test against the frame's pose (or the snapped one).
   int offered = 0, kept = 0;
   for (size_t i = 0; i < frame.guided.size(); ++i) {
     if (!frame.guided[i]) continue;
@@ -573,7 +613,8 @@ void Tracker::UpdateLocalMap(Frame& frame) {
       frame.points[i] = nullptr;
       continue;
     }
-    for (const auto& [kf, index] : p->observations) votes[kf]++;
+    for (const auto& [kf, index] : p->observations)
+      if (!IsStale(kf)) votes[kf]++;
   }
   if (votes.empty()) return;
   local_keyframes_.clear();
@@ -592,21 +633,21 @@ void Tracker::UpdateLocalMap(Frame& frame) {
   for (size_t k = 0; k < direct && local_keyframes_.size() < 80; ++k) {
     Keyframe* kf = local_keyframes_[k];
     for (Keyframe* n : kf->BestCovisibles(10)) {
-      if (!n->bad && n->track_reference_for_frame != frame.id) {
+      if (!n->bad && !IsStale(n) && n->track_reference_for_frame != frame.id) {
         local_keyframes_.push_back(n);
         n->track_reference_for_frame = frame.id;
         break;
       }
     }
     for (Keyframe* child : kf->children) {
-      if (!child->bad && child->track_reference_for_frame != frame.id) {
+      if (!child->bad && !IsStale(child) && child->track_reference_for_frame != frame.id) {
         local_keyframes_.push_back(child);
         child->track_reference_for_frame = frame.id;
         break;
       }
     }
     Keyframe* parent = kf->parent;
-    if (parent && !parent->bad && parent->track_reference_for_frame != frame.id) {
+    if (parent && !parent->bad && !IsStale(parent) && parent->track_reference_for_frame != frame.id) {
       local_keyframes_.push_back(parent);
       parent->track_reference_for_frame = frame.id;
     }
@@ -618,7 +659,7 @@ void Tracker::UpdateLocalMap(Frame& frame) {
   for (MapPoint* p : object_points_) {
     if (!p || p->bad) continue;
     for (const auto& [kf, index] : p->observations)
-      if (!kf->bad && kf->track_reference_for_frame != frame.id) object_votes[kf]++;
+      if (!kf->bad && !IsStale(kf) && kf->track_reference_for_frame != frame.id) object_votes[kf]++;
   }
   std::vector<std::pair<int, Keyframe*>> ranked;
   for (const auto& [kf, n] : object_votes) ranked.emplace_back(-n, kf);
@@ -678,12 +719,23 @@ int Tracker::SearchLocalPoints(Frame& frame) {
 }
 
 bool Tracker::TrackLocalMap(Frame& frame) {
-  CountGuidedMatches(frame);
-  if (!drift_candidates_.empty() && ObjectPointsShowDrift(frame, drift_candidates_)) {
-    // The recent map has drifted from the old one: a keyframe, so that mapping moves it back.
-    frame.object_drift = true;
-    ++guided_stats_.drift_frames;
+  bool objects_decided = false;
+  if (!drift_candidates_.empty()) {
+    const ObjectPointCheck check = CheckObjectPoints(frame, drift_candidates_);
+    objects_decided = check.decided;
+    if (check.drift) {
+      // The recent map has drifted from the old one: a keyframe, so that mapping moves it back
+      // (F), or so that the frame's new pose on the old map anchors one (O).
+      frame.object_drift = true;
+      ++guided_stats_.drift_frames;
+    }
+    if (!object_guide_->FusesInMapping()) GuideByObjectPoints(frame, check);
   }
+  // The objects' keyframes join the local map only once their points have told which map the
+  // frame is on: joined while the frame straddles a drifted and the old copy, they tear its
+  // pose between the two (centimetres on the synthetic revisit).
+  if (!objects_decided) object_points_.clear();
+  CountGuidedMatches(frame);
   drift_candidates_.clear();
   UpdateLocalMap(frame);
   SearchLocalPoints(frame);

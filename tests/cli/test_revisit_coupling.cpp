@@ -127,14 +127,25 @@ TEST(RevisitCoupling, ObjectGuidedFusionInMappingCorrectsTheDriftOfTheRevisit) {
   ASSERT_FALSE(seq.empty());
   const std::string points_only = RunOn(seq, "points", "--objects off");
   const std::string mapping = RunOn(seq, "mapping", "--objects mapping");
-  ASSERT_FALSE(points_only.empty() || mapping.empty());
+  const std::string odometry = RunOn(seq, "odometry", "--objects odometry");
+  ASSERT_FALSE(points_only.empty() || mapping.empty() || odometry.empty());
   const double points_error = RevisitError(seq + "/groundtruth.txt", points_only + "/trajectory.txt");
   const double mapping_error = RevisitError(seq + "/groundtruth.txt", mapping + "/trajectory.txt");
-  std::printf("[revisit] error at the end of the revisit: objects off %.4f m, objects in mapping %.4f m\n",
-              points_error, mapping_error);
-  // Measured 0.051 m against 0.0029 m (2026-12-17).
+  const double odometry_error = RevisitError(seq + "/groundtruth.txt", odometry + "/trajectory.txt");
+  std::printf("[revisit] error at the end of the revisit: objects off %.4f m, objects in mapping %.4f m, "
+              "objects in odometry %.4f m\n", points_error, mapping_error, odometry_error);
+  // Measured 0.051 m against 0.0029 m (M) and 0.0022 m (O, through a snap) (2026-12-17).
   EXPECT_GT(points_error, 0.02);
   EXPECT_LT(mapping_error, 0.2 * points_error);
+  EXPECT_LT(odometry_error, 0.2 * points_error);
+  // O, without mapping to move the recent map: the tracker sees the old points agree on a pose
+  // centimetres from its own, snaps onto the old map and leaves the drifted keyframes out of its
+  // local map. It does not move the path already made (only mapping's correction does): here,
+  // with 5 cm of drift, the ATE of all frames stays as points only's (0.0247 against 0.0235 m).
+  const auto odometry_stats = ReadJson(odometry + "/stats.json");
+  EXPECT_GE(odometry_stats["guided"]["snaps"].get<int>(), 1);
+  EXPECT_GE(odometry_stats["guided"]["drift_frames"].get<int>(), odometry_stats["guided"]["snaps"].get<int>());
+  EXPECT_EQ(odometry_stats["object_fusion"]["drift_corrections"].get<int>(), 0);
 
   // Through one drift correction of several centimetres, and no guided matching.
   const auto stats = ReadJson(mapping + "/stats.json");

@@ -52,7 +52,8 @@ struct GuidedMatchStats {
   std::vector<double> local_map_keyframes;  // keyframes joining the local map through objects, per frame
   size_t frames = 0;                  // frames with at least one guided match
   size_t inliers = 0;                 // guided matches that survived the first optimisation
-  size_t drift_frames = 0;            // frames whose objects' old points showed drift (none offered)
+  size_t drift_frames = 0;            // frames whose objects' old points showed drift
+  size_t snaps = 0;                   // odometry only: drift frames moved onto the old map
 };
 
 struct TrackedFrameRecord {
@@ -103,9 +104,21 @@ class Tracker {
   bool Relocalise(Frame& frame);
   bool TrackLocalMap(Frame& frame);
   void AddObjectGuidedMatches(Frame& frame);
-  // The offered (keypoint, old point) matches agree on one pose (rigid_consensus.h) and the
-  // frame's pose explains fewer than half of them.
-  bool ObjectPointsShowDrift(const Frame& frame, const std::vector<std::pair<int, MapPoint*>>& matches) const;
+  // What the offered (keypoint, old point) matches say about the frame's pose: the pose
+  // they agree on (rigid_consensus.h), the ones the frame's pose explains, and drift when
+  // they agree on a pose and the frame's explains fewer than half of them.
+  struct ObjectPointCheck {
+    bool decided = false;   // enough of them agree on one pose
+    bool drift = false;
+    Rigid3 cam_from_world;  // the pose they agree on (decided only)
+    std::vector<size_t> consensus, agreeing;  // indices into the matches
+  };
+  ObjectPointCheck CheckObjectPoints(const Frame& frame, const std::vector<std::pair<int, MapPoint*>>& matches) const;
+  // Objects in odometry only: the old points that agree with the frame's pose become guided
+  // matches; on drift the frame moves onto the old map (see SnapToOldMap).
+  void GuideByObjectPoints(Frame& frame, const ObjectPointCheck& check);
+  void SnapToOldMap(Frame& frame, const ObjectPointCheck& check);
+  bool IsStale(const Keyframe* kf) const { return kf->id > stale_after_id_ && kf->id <= stale_until_id_; }
   void CountGuidedMatches(const Frame& frame);
   void UpdateLocalMap(Frame& frame);
   int SearchLocalPoints(Frame& frame);
@@ -164,9 +177,12 @@ class Tracker {
   std::vector<Keyframe*> local_keyframes_;
   std::vector<MapPoint*> local_points_;
   std::vector<MapPoint*> object_points_;  // points of the objects associated in the current frame
-  // Mapping modes: the objects' old points offered to this frame (keypoint, point), for the
-  // drift check after the first pose optimisation.
+  // The objects' old points offered to this frame (keypoint, point), checked against the
+  // pose of the first optimisation.
   std::vector<std::pair<int, MapPoint*>> drift_candidates_;
+  // Keyframes (ids in (after, until]) of a drifted stretch the tracker snapped away from: they
+  // stay out of its local map, their points are the drifted copy of the old map.
+  int64_t stale_after_id_ = -1, stale_until_id_ = -1;
   std::vector<TrackedFrameRecord> records_;
 };
 
