@@ -24,10 +24,11 @@ namespace voom {
 class ObjectLandmarks : public ObjectGuide {
  public:
   // `mode` (config Objects.mode): off = objects are mapped but never touch the points,
-  // odometry = guided matches and object keyframes in tracking's local map, mapping =
+  // odometry = verified guided matches, object keyframes in tracking's local map and the snap
+  // onto the old map on drift (Tracker::GuideByObjectPoints), mapping =
   // object-guided fusion and object-covisible keyframes in local BA, full = mapping's, with
   // tracking checking the objects' old points for drift and asking for a keyframe
-  // (Tracker::AddObjectGuidedMatches; README, the VOOM ablation).
+  // (Tracker::TrackLocalMap; README, the VOOM ablation).
   ObjectLandmarks(const SystemConfig& config, Map& map);
 
   // Detections of the frame about to be tracked (nullptr: none).
