@@ -508,6 +508,11 @@ Tracker::ObjectPointCheck Tracker::CheckObjectPoints(const Frame& frame,
       out.agreeing = to_matches(check.Agreeing(consensus, frame.cam_from_world, pairs));
       // Drift when the frame's pose explains fewer than half of them (as mapping's fusion decides).
       out.drift = 2 * out.agreeing.size() < out.consensus.size();
+      for (size_t m : out.consensus) {
+        for (const auto& [kf, index] : matches[m].second->observations)
+          out.newest_observer = std::max(out.newest_observer, kf->id);
+      }
+      out.map_drifted = out.drift && last_keyframe_ && out.newest_observer < last_keyframe_->id;
       spdlog::debug("frame {}: {} object-guided candidates, pose consensus {}, {} agree with the frame's pose",
                     frame.id, pairs.size(), out.consensus.size(), out.agreeing.size());
       return out;
@@ -519,10 +524,6 @@ Tracker::ObjectPointCheck Tracker::CheckObjectPoints(const Frame& frame,
 }
 
 void Tracker::GuideByObjectPoints(Frame& frame, const ObjectPointCheck& check) {
-  if (check.drift) {
-    SnapToOldMap(frame, check);
-    return;
-  }
   for (size_t m : check.agreeing) {
     const auto& [keypoint, p] = drift_candidates_[m];
     if (frame.points[size_t(keypoint)]) continue;
@@ -532,20 +533,22 @@ void Tracker::GuideByObjectPoints(Frame& frame, const ObjectPointCheck& check) {
   }
 }
 
-// The objects' old points agree on a pose the recent map does not give: the recent map has
-// drifted since the camera was last here. Without mapping to move it back (objects in odometry
-// only), the frame leaves it: it takes the old points' pose and matches, and the keyframes made
-// since the old points were last seen stay out of the local map, so the next frames track the
-// old map alone instead of being torn between the two. The last frame moves with the
-// correction, so the motion model carries on in the old map's world.
-void Tracker::SnapToOldMap(Frame& frame, const ObjectPointCheck& check) {
-  int64_t newest_old_observer = -1;
-  for (size_t m : check.consensus) {
-    for (const auto& [kf, index] : drift_candidates_[m].second->observations)
-      newest_old_observer = std::max(newest_old_observer, kf->id);
-  }
+// The objects' old points agree on a pose the frame's first optimisation did not give.
+// - The map is consistent (the last keyframe sees them too): the frame's pose is wrong, as in
+//   a blurred frame whose projection search locked onto a pose centimetres off. The frame
+//   takes their pose and matches; the second pass searches the local map from there.
+// - The map has drifted since the camera was last here (map_drifted). Without mapping to move
+//   it back (objects in odometry only), the frame leaves the drifted copy: it takes the old
+//   points' pose, and the keyframes made since they were last seen stay out of the local map,
+//   so the next frames track the old map alone instead of being torn between the two. The last
+//   frame moves with the correction, so the motion model carries on in the old map's world.
+void Tracker::SnapToObjectPoints(Frame& frame, const ObjectPointCheck& check) {
   const Rigid3 drifted_from_corrected = frame.cam_from_world.Inverse() * check.cam_from_world;
-  if (last_frame_.has_pose) last_frame_.cam_from_world = last_frame_.cam_from_world * drifted_from_corrected;
+  if (check.map_drifted) {
+    if (last_frame_.has_pose) last_frame_.cam_from_world = last_frame_.cam_from_world * drifted_from_corrected;
+    stale_after_id_ = check.newest_observer;
+    stale_until_id_ = last_keyframe_->id;
+  }
   frame.cam_from_world = check.cam_from_world;
   frame.ResetMatches();
   for (size_t m : check.consensus) {
@@ -553,13 +556,14 @@ void Tracker::SnapToOldMap(Frame& frame, const ObjectPointCheck& check) {
     frame.points[size_t(keypoint)] = p;
     frame.guided[size_t(keypoint)] = true;
   }
-  if (last_keyframe_ && newest_old_observer < last_keyframe_->id) {
-    stale_after_id_ = newest_old_observer;
-    stale_until_id_ = last_keyframe_->id;
-  }
   ++guided_stats_.snaps;
-  spdlog::debug("frame {}: snapped onto the old map ({:.1f} mm), keyframes {}..{} left out of the local map", frame.id,
-                1000 * drifted_from_corrected.translation().norm(), stale_after_id_ + 1, stale_until_id_);
+  if (check.map_drifted) {
+    spdlog::debug("frame {}: snapped onto the old map ({:.1f} mm), keyframes {}..{} left out of the local map",
+                  frame.id, 1000 * drifted_from_corrected.translation().norm(), stale_after_id_ + 1, stale_until_id_);
+  } else {
+    spdlog::debug("frame {}: pose taken from the objects' points ({:.1f} mm away)", frame.id,
+                  1000 * drifted_from_corrected.translation().norm());
+  }
 }
 
 void Tracker::CountGuidedMatches(const Frame& frame) {
@@ -723,13 +727,18 @@ bool Tracker::TrackLocalMap(Frame& frame) {
   if (!drift_candidates_.empty()) {
     const ObjectPointCheck check = CheckObjectPoints(frame, drift_candidates_);
     objects_decided = check.decided;
-    if (check.drift) {
+    const bool odometry_only = !object_guide_->FusesInMapping();
+    if (check.map_drifted) {
       // The recent map has drifted from the old one: a keyframe, so that mapping moves it back
-      // (F), or so that the frame's new pose on the old map anchors one (O).
+      // (F, M), or so that the frame's new pose on the old map anchors one (O).
       frame.object_drift = true;
       ++guided_stats_.drift_frames;
     }
-    if (!object_guide_->FusesInMapping()) GuideByObjectPoints(frame, check);
+    if (check.drift && (odometry_only || !check.map_drifted)) {
+      SnapToObjectPoints(frame, check);
+    } else if (odometry_only && !check.drift) {
+      GuideByObjectPoints(frame, check);
+    }
   }
   // The objects' keyframes join the local map only once their points have told which map the
   // frame is on: joined while the frame straddles a drifted and the old copy, they tear its

@@ -110,14 +110,20 @@ class Tracker {
   struct ObjectPointCheck {
     bool decided = false;   // enough of them agree on one pose
     bool drift = false;
+    // Drift of the map, not only of the frame: the newest keyframe observing the agreeing old
+    // points is older than the last keyframe (the keyframes since then are the drifted copy).
+    bool map_drifted = false;
+    int64_t newest_observer = -1;  // of the agreeing old points
     Rigid3 cam_from_world;  // the pose they agree on (decided only)
     std::vector<size_t> consensus, agreeing;  // indices into the matches
   };
   ObjectPointCheck CheckObjectPoints(const Frame& frame, const std::vector<std::pair<int, MapPoint*>>& matches) const;
   // Objects in odometry only: the old points that agree with the frame's pose become guided
-  // matches; on drift the frame moves onto the old map (see SnapToOldMap).
+  // matches.
   void GuideByObjectPoints(Frame& frame, const ObjectPointCheck& check);
-  void SnapToOldMap(Frame& frame, const ObjectPointCheck& check);
+  // On drift the frame takes the old points' pose: always in odometry only, and in the mapping
+  // modes when only the frame is off (the map's drift is mapping's to correct).
+  void SnapToObjectPoints(Frame& frame, const ObjectPointCheck& check);
   bool IsStale(const Keyframe* kf) const { return kf->id > stale_after_id_ && kf->id <= stale_until_id_; }
   void CountGuidedMatches(const Frame& frame);
   void UpdateLocalMap(Frame& frame);
