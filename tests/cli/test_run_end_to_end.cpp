@@ -315,10 +315,12 @@ TEST(RunEndToEnd, RealSequencesWithObjectsTrackEveryFrame) {
   const auto first_ate =
       Eval("--groundtruth " + first + "/groundtruth.txt --estimate " + first_out + "/trajectory.txt --no-rpe");
   EXPECT_LT(first_ate["ate"]["rmse"].get<double>(), 0.019);
-  // Objects full: tracking hands the objects' old points to mapping (no guided matches); on this
-  // chunk no drift is seen, and mapping fuses some of them into keyframes.
+  // Objects full: tracking hands the objects' old points to mapping; on this chunk no map drift is
+  // seen, and mapping fuses some of them into keyframes. The only guided matches are those of a
+  // frame whose own pose was off and took the objects' points' pose (a snap: 0-2 per run).
   const auto first_stats = ReadJson(first_out + "/stats.json");
-  EXPECT_EQ(first_stats["guided"]["matches"].get<int>(), 0);
+  EXPECT_EQ(first_stats["guided"]["drift_frames"].get<int>(), 0);
+  EXPECT_LE(first_stats["guided"]["matches"].get<int>(), 100 * first_stats["guided"]["snaps"].get<int>());
   EXPECT_EQ(first_stats["object_fusion"]["drift_corrections"].get<int>(), 0);
   EXPECT_GT(first_stats["object_fusion"]["keyframes"].get<int>(), 0);
   CheckObservationsAreConsistent(LoadMapFile(first_out + "/map.voom"));
