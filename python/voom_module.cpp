@@ -343,15 +343,15 @@ py::dict DetectionDict(const Detection& d) {
 // ---------------------------------------------------------------------------------------
 // Map contents as dicts of arrays (one row per keyframe / point / object).
 
-py::dict KeyframesDict(const std::vector<KeyframeInfo>& keyframes) {
-  const py::ssize_t n = py::ssize_t(keyframes.size());
-  py::array_t<int64_t> ids(n), num_points(n);
+// {timestamps, poses (N x 4 x 4 world_from_cam), tum (N x 8), rgb_paths, depth_paths} of
+// keyframes or tracked frames.
+template <class Imaged>
+py::dict ImagedPosesDict(const std::vector<Imaged>& items) {
+  const py::ssize_t n = py::ssize_t(items.size());
   py::array_t<double> times(n), poses({n, py::ssize_t(4), py::ssize_t(4)}), tum({n, py::ssize_t(8)});
   py::list rgb, depth;
   for (py::ssize_t i = 0; i < n; ++i) {
-    const KeyframeInfo& k = keyframes[size_t(i)];
-    ids.mutable_at(i) = k.id;
-    num_points.mutable_at(i) = int64_t(k.num_points);
+    const Imaged& k = items[size_t(i)];
     times.mutable_at(i) = k.timestamp;
     const Eigen::Matrix4d m = k.world_from_cam.Matrix();
     for (int r = 0; r < 4; ++r)
@@ -361,13 +361,25 @@ py::dict KeyframesDict(const std::vector<KeyframeInfo>& keyframes) {
     depth.append(k.depth_path);
   }
   py::dict out;
-  out["ids"] = ids;
   out["timestamps"] = times;
   out["poses"] = poses;
   out["tum"] = tum;
-  out["num_points"] = num_points;
   out["rgb_paths"] = rgb;
   out["depth_paths"] = depth;
+  return out;
+}
+
+py::dict KeyframesDict(const std::vector<KeyframeInfo>& keyframes) {
+  const py::ssize_t n = py::ssize_t(keyframes.size());
+  py::array_t<int64_t> ids(n), num_points(n);
+  for (py::ssize_t i = 0; i < n; ++i) {
+    ids.mutable_at(i) = keyframes[size_t(i)].id;
+    num_points.mutable_at(i) = int64_t(keyframes[size_t(i)].num_points);
+  }
+  py::dict out;
+  out["ids"] = ids;
+  for (const auto& [key, value] : ImagedPosesDict(keyframes)) out[key] = value;
+  out["num_points"] = num_points;
   return out;
 }
 
@@ -624,6 +636,7 @@ py::dict StatsDict(const RunStats& s) {
   guided["median_per_frame"] = s.guided_median_per_frame;
   guided["inliers_after_first_optimisation"] = s.guided_inliers;
   guided["median_age_keyframes"] = s.guided_median_age_keyframes;
+  guided["drift_frames"] = s.guided_drift_frames, guided["snaps"] = s.guided_snaps;
   out["guided"] = guided;
   py::dict local_map;
   local_map["object_keyframes"] = s.local_map_object_keyframes;
@@ -823,6 +836,9 @@ void Bind(py::module_& m) {
            "arrays)}.")
       .def("keyframe_trajectory", [](const MapData& map) { return TumArray(KeyframePoses(map)); },
            "Keyframe poses as N x 8 TUM rows (what keyframes.txt holds).")
+      .def("frames", [](const MapData& map) { return ImagedPosesDict(map.frames); },
+           "Every tracked frame at its final pose (what trajectory.txt holds, and what `voom export --frames all` "
+           "fuses): {timestamps, poses (N x 4 x 4 world_from_cam), tum (N x 8), rgb_paths, depth_paths}.")
       .def("covisibility", [](const MapData& map) { return EdgesArray(map.covisibility); },
            "Point covisibility graph: E x 3 (keyframe a, keyframe b, shared points).")
       .def("object_covisibility", [](const MapData& map) { return EdgesArray(map.object_covisibility); },

@@ -82,7 +82,8 @@ def test_run_sequence_gives_the_cli_files_byte_for_byte(synthetic, python_run):
     stats, cli = python_run["slam"].stats(), synthetic["stats"]
     for key in ["frames", "tracked_frames", "lost_frames", "relocalised", "keyframes", "map_points", "objects"]:
         assert stats[key] == cli[key], key
-    assert stats["guided"]["matches"] == cli["guided"]["matches"]
+    for key in ["matches", "drift_frames", "snaps"]:
+        assert stats["guided"][key] == cli["guided"][key], key
     assert python_run["progress"] == [(i, 60) for i in range(1, 61)]
 
 
@@ -196,6 +197,10 @@ def test_load_map_round_trip(python_run, tmp_path):
             else:
                 assert value == back[key], f"{name}[{key}]"
     assert np.array_equal(loaded.keyframe_trajectory(), slam.keyframe_trajectory())
+    # Every tracked frame at its final pose: trajectory.txt's rows, with the frames' images.
+    frames = loaded.frames()
+    assert np.allclose(frames["tum"], np.loadtxt(python_run["out"] / "trajectory.txt"), atol=1e-6)
+    assert frames["poses"].shape == (len(frames["tum"]), 4, 4) and frames["rgb_paths"][0].startswith("rgb/")
     assert loaded.covisibility().shape[1] == 3 and len(loaded.covisibility()) > 0
     assert loaded.camera["width"] == 640 and loaded.sequence_dir
     # The in-memory map, and the loaded one saved again, are the same file.
