@@ -30,6 +30,17 @@ void CheckMatched(const PoseSubstitution& s, const std::string& path, double max
   }
 }
 
+// A keyframe of the depth products alone: pose and images, no features.
+KeyframeData ImageOnlyKeyframe(int64_t id, const FrameData& frame) {
+  KeyframeData keyframe;
+  keyframe.id = id;
+  keyframe.timestamp = frame.timestamp;
+  keyframe.world_from_cam = frame.world_from_cam;
+  keyframe.rgb_path = frame.rgb_path;
+  keyframe.depth_path = frame.depth_path;
+  return keyframe;
+}
+
 }  // namespace
 
 PoseSubstitution ReplaceKeyframePoses(const std::vector<StampedPose>& trajectory, const std::string& path,
@@ -70,13 +81,7 @@ MapData MapFromSequence(const TumSequence& sequence, const SystemConfig& config,
       ++s.dropped;
       continue;
     }
-    KeyframeData keyframe;
-    keyframe.id = int64_t(i);
-    keyframe.timestamp = entry.rgb_time;
-    keyframe.world_from_cam = *pose;
-    keyframe.rgb_path = entry.rgb_path;
-    keyframe.depth_path = entry.depth_path;
-    map.keyframes.push_back(std::move(keyframe));
+    map.keyframes.push_back(ImageOnlyKeyframe(int64_t(i), {entry.rgb_time, *pose, entry.rgb_path, entry.depth_path}));
     ++s.replaced;
   }
   CheckMatched(s, path, max_dt, "frame");
@@ -89,14 +94,7 @@ void UseTrackedFrames(int frame_step, MapData* map) {
   if (map->frames.empty()) throw InputError(map->MessagePrefix() + "the map holds no tracked frames for --frames all");
   std::vector<KeyframeData> frames;
   for (size_t i = 0; i < map->frames.size(); i += size_t(frame_step)) {
-    const FrameData& f = map->frames[i];
-    KeyframeData keyframe;
-    keyframe.id = int64_t(i);
-    keyframe.timestamp = f.timestamp;
-    keyframe.world_from_cam = f.world_from_cam;
-    keyframe.rgb_path = f.rgb_path;
-    keyframe.depth_path = f.depth_path;
-    frames.push_back(std::move(keyframe));
+    frames.push_back(ImageOnlyKeyframe(int64_t(i), map->frames[i]));
   }
   map->keyframes = std::move(frames);
 }

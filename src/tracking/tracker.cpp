@@ -64,7 +64,7 @@ TrackState Tracker::Track(double timestamp, const cv::Mat& color, const cv::Mat&
   auto track_start = std::chrono::steady_clock::now();
   created_keyframe_ = nullptr;
   object_points_.clear();  // this frame's associations only (relocalisation makes none)
-  drift_candidates_.clear();
+  object_matches_.clear();
   just_relocalised_ = false;
   std::unique_lock<std::mutex> lock(map_.mutex());
   if (map_.num_world_corrections() != world_corrections_seen_) {
@@ -473,7 +473,7 @@ void Tracker::AddObjectGuidedMatches(Frame& frame) {
   // Pulled in while the recent map has drifted, they would split the pose between the two
   // maps (bench/synth_revisit.sh: F 1.18x points only with them, 0.63x without; README, the
   // VOOM ablation).
-  drift_candidates_ = std::move(offered);
+  object_matches_ = std::move(offered);
   // Mapping fuses the objects' old points itself (object_point_fusion.h) and corrects the
   // drift of the recent map before it links them: in F their keyframes stay out of the
   // tracker's local map too.
@@ -525,7 +525,7 @@ Tracker::ObjectPointCheck Tracker::CheckObjectPoints(const Frame& frame,
 
 void Tracker::GuideByObjectPoints(Frame& frame, const ObjectPointCheck& check) {
   for (size_t m : check.agreeing) {
-    const auto& [keypoint, p] = drift_candidates_[m];
+    const auto& [keypoint, p] = object_matches_[m];
     if (frame.points[size_t(keypoint)]) continue;
     frame.points[size_t(keypoint)] = p;
     frame.outliers[size_t(keypoint)] = false;
@@ -552,7 +552,7 @@ void Tracker::SnapToObjectPoints(Frame& frame, const ObjectPointCheck& check) {
   frame.cam_from_world = check.cam_from_world;
   frame.ResetMatches();
   for (size_t m : check.consensus) {
-    const auto& [keypoint, p] = drift_candidates_[m];
+    const auto& [keypoint, p] = object_matches_[m];
     frame.points[size_t(keypoint)] = p;
     frame.guided[size_t(keypoint)] = true;
   }
@@ -724,8 +724,8 @@ int Tracker::SearchLocalPoints(Frame& frame) {
 
 bool Tracker::TrackLocalMap(Frame& frame) {
   bool objects_decided = false;
-  if (!drift_candidates_.empty()) {
-    const ObjectPointCheck check = CheckObjectPoints(frame, drift_candidates_);
+  if (!object_matches_.empty()) {
+    const ObjectPointCheck check = CheckObjectPoints(frame, object_matches_);
     objects_decided = check.decided;
     const bool odometry_only = !object_guide_->FusesInMapping();
     if (check.map_drifted) {
@@ -736,7 +736,7 @@ bool Tracker::TrackLocalMap(Frame& frame) {
     }
     if (check.drift && (odometry_only || !check.map_drifted)) {
       SnapToObjectPoints(frame, check);
-    } else if (odometry_only && !check.drift) {
+    } else if (odometry_only) {
       GuideByObjectPoints(frame, check);
     }
   }
@@ -745,7 +745,7 @@ bool Tracker::TrackLocalMap(Frame& frame) {
   // pose between the two (centimetres on the synthetic revisit).
   if (!objects_decided) object_points_.clear();
   CountGuidedMatches(frame);
-  drift_candidates_.clear();
+  object_matches_.clear();
   UpdateLocalMap(frame);
   SearchLocalPoints(frame);
   OptimizeFramePose(frame);

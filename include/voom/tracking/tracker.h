@@ -185,7 +185,7 @@ class Tracker {
   std::vector<MapPoint*> object_points_;  // points of the objects associated in the current frame
   // The objects' old points offered to this frame (keypoint, point), checked against the
   // pose of the first optimisation.
-  std::vector<std::pair<int, MapPoint*>> drift_candidates_;
+  std::vector<std::pair<int, MapPoint*>> object_matches_;
   // Keyframes (ids in (after, until]) of a drifted stretch the tracker snapped away from: they
   // stay out of its local map, their points are the drifted copy of the old map.
   int64_t stale_after_id_ = -1, stale_until_id_ = -1;
