@@ -225,6 +225,9 @@ void SystemConfig::Check() const {
   if (!(tracking.rolling_shutter_readout >= 0 && tracking.rolling_shutter_readout <= 1.0)) {
     bad("Tracking.rollingShutterReadout", "must be a time in seconds in [0, 1] (0 = global shutter)");
   }
+  if (!(tracking.shutter_rate_sigma >= 0 && tracking.shutter_rate_sigma <= 100)) {
+    bad("Tracking.shutterRateSigma", "must be a rate in rad/s in [0, 100] (0 = the pose interval's rate)");
+  }
   if (tracking.depth_time_compensation != 0 && tracking.depth_time_compensation != 1) {
     bad("Tracking.depthTimeCompensation", "must be 0 or 1");
   }

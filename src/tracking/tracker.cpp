@@ -102,7 +102,7 @@ TrackState Tracker::Track(double timestamp, const cv::Mat& color, const cv::Mat&
     }
     frame.reference_keyframe = reference_keyframe_;
     const int initial_matches = ok ? frame.NumMatches() : 0;
-    if (ok) RefineRollingShutter(frame);
+    if (ok) RefineRollingShutter(frame, false);
     if (ok) ok = TrackLocalMap(frame);
     if (spdlog::should_log(spdlog::level::debug)) {
       const Eigen::Vector3d c = frame.cam_from_world.Inverse().translation();
@@ -197,15 +197,23 @@ void Tracker::MoveToMiddleRow(Frame& frame, const Eigen::Vector3d& omega) const 
   frame.shutter_omega = omega;
 }
 
-void Tracker::RefineRollingShutter(Frame& frame) {
+void Tracker::RefineRollingShutter(Frame& frame, bool after_local_map) {
   const double readout = config_.tracking.rolling_shutter_readout;
   const double interval = frame.timestamp - last_frame_.timestamp;
-  if (!(readout > 0) || !last_frame_.has_pose || !(interval > 0)) return;
+  const bool from_matches = config_.tracking.shutter_rate_sigma > 0;
+  if (!(readout > 0) || !last_frame_.has_pose || !(interval > 0) || (after_local_map && !from_matches)) return;
   // The motion model's rate is the previous interval's; while the camera speeds up or slows
-  // down the frame's own first pose gives a better one (the rate half an interval ago
-  // instead of one and a half). Re-shear and re-solve only when the keypoints at the image's
-  // top and bottom rows would move by more than half a pixel.
-  const Eigen::Vector3d omega = (frame.cam_from_world * last_frame_.cam_from_world.Inverse()).Log().head<3>() / interval;
+  // down the frame's own pose gives a better one (the rate half an interval ago instead of
+  // one and a half). Better still is the rate the shear of the frame's own matches shows
+  // (Tracking.shutterRateSigma > 0), with that interval's rate as its prior: the interval's
+  // rate is only as good as the two poses, and a pose that traded rotation against
+  // translation under a wrong shear gives a rate that confirms it. Solved after the first
+  // pose and again after the local map's (more matches, a better pose). Re-shear and re-solve
+  // only when the keypoints at the image's top and bottom rows would move by more than half
+  // a pixel.
+  const Eigen::Vector3d interval_omega =
+      (frame.cam_from_world * last_frame_.cam_from_world.Inverse()).Log().head<3>() / interval;
+  const Eigen::Vector3d omega = from_matches ? ShutterRateFromMatches(frame, interval_omega) : interval_omega;
   const double edge_shift_px = 0.5 * readout * (omega - frame.shutter_omega).norm() * std::max(pinhole_.fx, pinhole_.fy);
   if (edge_shift_px < 0.5) return;
   MoveToMiddleRow(frame, omega);
@@ -216,7 +224,28 @@ void Tracker::RefineRollingShutter(Frame& frame) {
   refine.robust_rounds = 1;
   refine.restart_each_round = false;
   OptimizeFramePose(frame, refine);
-  DiscardOutliers(frame);
+  // Before the local-map search its outliers go; after it TrackLocalMap counts them.
+  if (!after_local_map) DiscardOutliers(frame);
+}
+
+Eigen::Vector3d Tracker::ShutterRateFromMatches(const Frame& frame, const Eigen::Vector3d& prior) const {
+  const FrameFeatures& f = frame.features;
+  std::vector<ShutterMatch> matches;
+  matches.reserve(frame.points.size());
+  for (size_t i = 0; i < frame.points.size(); ++i) {
+    const MapPoint* p = frame.points[i];
+    if (!p || frame.outliers[i]) continue;
+    ShutterMatch m;
+    const cv::Point2f d = frame.as_detected.empty() ? f.keypoints_undistorted[i].pt : frame.as_detected[i];
+    m.detected = Eigen::Vector2d(d.x, d.y);
+    m.row = f.keypoints[i].pt.y;
+    m.point_cam = frame.cam_from_world * p->position;
+    m.inv_sigma2 = f.scales.inv_level_sigma2[size_t(f.keypoints_undistorted[i].octave)];
+    matches.push_back(m);
+  }
+  return EstimateRotationRate(pinhole_, config_.tracking.rolling_shutter_readout, double(camera_.height), matches,
+                              prior, config_.tracking.shutter_rate_sigma)
+      .omega;
 }
 
 bool Tracker::CorrectInitialKeyframe(Frame& frame) {
@@ -749,6 +778,7 @@ bool Tracker::TrackLocalMap(Frame& frame) {
   UpdateLocalMap(frame);
   SearchLocalPoints(frame);
   OptimizeFramePose(frame);
+  RefineRollingShutter(frame, true);
   matches_inliers_ = 0;
   for (size_t i = 0; i < frame.points.size(); ++i) {
     MapPoint* p = frame.points[i];

@@ -187,29 +187,40 @@ double RealRunAte(const std::string& seq, size_t frames, const std::string& args
 // rolling-shutter model these runs gave 0.049 / 0.031 / 0.023 m and 0.0226 / 0.0229 / 0.0214 m;
 // with it but before ORB-SLAM2's keyframe rule and the per-frame rate, 0.0186 / 0.0147 /
 // 0.0180 m and 0.0096 / 0.0092 / 0.0103 m.
-void CheckFeatureCountPerturbation(const std::string& name, size_t frames, double max_ate, double max_spread) {
+// Returns the median of the three runs.
+double CheckFeatureCountPerturbation(const std::string& name, size_t frames, double max_ate, double max_spread,
+                                     const std::string& extra_args = "") {
   const std::string seq = test::DataPath(name);
   std::vector<double> ates;
   for (const int features : {900, 1000, 1100}) {
-    const std::string label = name + "_" + std::to_string(features);
-    ates.push_back(RealRunAte(seq, frames, "--detections none --set ORBextractor.nFeatures=" + std::to_string(features),
+    const std::string label = name + "_" + std::to_string(features) + (extra_args.empty() ? "" : "_variant");
+    ates.push_back(RealRunAte(seq, frames,
+                              "--detections none --set ORBextractor.nFeatures=" + std::to_string(features) + " " + extra_args,
                               label));
     EXPECT_LT(ates.back(), max_ate) << label;
   }
   std::vector<double> sorted = ates;
   std::sort(sorted.begin(), sorted.end());
   EXPECT_LT(sorted.back() / sorted[1], max_spread) << name << ": worst " << sorted.back() << " m, median " << sorted[1];
+  return sorted[1];
 }
 
 TEST(RunEndToEnd, RealChunkIsRobustToFeatureCount) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_0_150");
-  // Measured 0.0166 / 0.0140 / 0.0137 m.
-  CheckFeatureCountPerturbation("tum_fr1_rpy_0_150", 150, 0.021, 1.4);
+  // Measured 0.0121 / 0.0126 / 0.0113 m.
+  const double median = CheckFeatureCountPerturbation("tum_fr1_rpy_0_150", 150, 0.021, 1.4);
+  // The shear's rate solved from the frame's own matches (Tracking.shutterRateSigma) against the
+  // pose interval's rate alone: 0.0143 / 0.0141 / 0.0133 m for the same three runs, and worse
+  // in 9 of the bench's 10 perturbations (README, "Point core on real data").
+  const double interval_rate_median = CheckFeatureCountPerturbation("tum_fr1_rpy_0_150", 150, 0.021, 1.4,
+                                                                    "--set Tracking.shutterRateSigma=0");
+  EXPECT_LT(median, 0.95 * interval_rate_median);
 }
 
 TEST(RunEndToEnd, SecondRealChunkIsRobustToFeatureCount) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_150_400");
-  // Measured 0.0081 / 0.0077 / 0.0083 m; ORB-SLAM2 0.0206-0.0216 m.
+  // Measured 0.0077 / 0.0074 / 0.0074 m (0.0079 / 0.0079 / 0.0079 with the pose interval's
+  // shutter rate alone); ORB-SLAM2 0.0206-0.0216 m.
   CheckFeatureCountPerturbation("tum_fr1_rpy_150_400", 250, 0.0115, 1.35);
 }
 

@@ -75,5 +75,80 @@ TEST(RollingShutter, NoReadoutOrNoRotationChangesNothing) {
   EXPECT_LT((same - middle).norm(), 1e-9);
 }
 
+// Matches of a rolling-shutter image: points 0.8-3 m in front of the middle row's camera,
+// detected where the rotating camera saw them, optionally with pixel noise and a fraction of
+// wrong matches (a random pixel).
+std::vector<ShutterMatch> ShearedMatches(const PinholeCamera& camera, const Eigen::Vector3d& omega, double readout,
+                                         int count, double noise_px, double outlier_fraction, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(20, camera.width - 20), v(20, camera.height - 20), z(0.8, 3.0), unit(0, 1);
+  std::normal_distribution<double> noise(0, noise_px);
+  std::vector<ShutterMatch> matches;
+  for (int i = 0; i < count; ++i) {
+    ShutterMatch m;
+    m.point_cam = camera.Unproject(Eigen::Vector2d(u(rng), v(rng)), z(rng));
+    m.detected = RollingShutterPixel(camera, omega, readout, m.point_cam) + Eigen::Vector2d(noise(rng), noise(rng));
+    if (unit(rng) < outlier_fraction) m.detected = Eigen::Vector2d(u(rng), v(rng));
+    m.row = m.detected.y();
+    matches.push_back(m);
+  }
+  return matches;
+}
+
+TEST(RollingShutterRate, RecoversTheRateFromTheShearOfTheMatches) {
+  const PinholeCamera camera = Fr1Like();
+  const double readout = 0.02;
+  for (const Eigen::Vector3d& truth : {Eigen::Vector3d(0.4, -2.5, 0.6), Eigen::Vector3d(-1.8, 0.3, -0.9),
+                                       Eigen::Vector3d(0.0, 0.0, 0.0)}) {
+    // Noise-free: exact, from a prior 1 rad/s off on every axis with a weak weight.
+    const Eigen::Vector3d prior = truth + Eigen::Vector3d(1, -1, 1);
+    const RateEstimate exact =
+        EstimateRotationRate(camera, readout, camera.height, ShearedMatches(camera, truth, readout, 200, 0, 0, 1),
+                             prior, 100.0);
+    ASSERT_TRUE(exact.ok);
+    EXPECT_LT((exact.omega - truth).norm(), 2e-3) << exact.omega.transpose();
+    // 1 px noise and 20% wrong matches (the pose optimiser's inliers are never this bad):
+    // within 0.15 rad/s, a shear error of 1.5 px top to bottom; the prior alone is 1.7 rad/s off.
+    const RateEstimate noisy =
+        EstimateRotationRate(camera, readout, camera.height, ShearedMatches(camera, truth, readout, 200, 1.0, 0.2, 2),
+                             prior, 1.0);
+    ASSERT_TRUE(noisy.ok);
+    EXPECT_LT((noisy.omega - truth).norm(), 0.15) << noisy.omega.transpose();
+    EXPECT_GT(noisy.num_used, 140);
+  }
+}
+
+TEST(RollingShutterRate, ThePriorDecidesWhatTheMatchesDoNotShow) {
+  const PinholeCamera camera = Fr1Like();
+  const double readout = 0.02;
+  const Eigen::Vector3d truth(0.4, -2.5, 0.6), prior(0.9, -2.0, 0.1);
+  const std::vector<ShutterMatch> matches = ShearedMatches(camera, truth, readout, 200, 0.5, 0, 3);
+  // A strong prior holds the rate at the prior, a weak one lets the matches decide, and the
+  // estimate moves monotonically between the two.
+  double last = 0;
+  for (const double sigma : {1e-4, 0.1, 0.5, 2.0, 10.0}) {
+    const RateEstimate e = EstimateRotationRate(camera, readout, camera.height, matches, prior, sigma);
+    ASSERT_TRUE(e.ok);
+    const double from_prior = (e.omega - prior).norm();
+    if (sigma == 1e-4) {
+      EXPECT_LT(from_prior, 1e-3);
+    }
+    if (sigma == 10.0) {
+      EXPECT_LT((e.omega - truth).norm(), 0.05);
+    }
+    EXPECT_GE(from_prior, last - 1e-9) << "sigma " << sigma;
+    last = from_prior;
+  }
+  // Without readout, without a prior width or with too few matches there is nothing to solve:
+  // the prior comes back, not ok.
+  const std::vector<ShutterMatch> few(matches.begin(), matches.begin() + 5);
+  for (const RateEstimate& e : {EstimateRotationRate(camera, 0.0, camera.height, matches, prior, 1.0),
+                                EstimateRotationRate(camera, readout, camera.height, matches, prior, 0.0),
+                                EstimateRotationRate(camera, readout, camera.height, few, prior, 1.0)}) {
+    EXPECT_FALSE(e.ok);
+    EXPECT_EQ(e.omega, prior);
+  }
+}
+
 }  // namespace
 }  // namespace voom

@@ -65,6 +65,13 @@ struct TrackingOptions {
   // tracking/rolling_shutter.h). The default is the Kinect v1 colour camera's (README, "Point
   // core on real data"); 0 = global shutter (ORB-SLAM2; voom synth writes 0).
   double rolling_shutter_readout = 0.02;
+  // Tracking.shutterRateSigma: the rotation rate behind the shear is solved from the frame's
+  // own matches (after the first pose and again after the local map's) with the pose
+  // interval's rate as a prior of this sigma, rad/s (tracking/rolling_shutter.h). On paper
+  // ~200 matches fix the rate to ~0.03 rad/s; on real data (blur, what the model leaves out)
+  // neither source is better than the other, and a prior of that same width weighs them
+  // alike (README, "Point core on real data"). 0 = the pose interval's rate itself.
+  double shutter_rate_sigma = 0.03;
 
   template <class V> void Visit(V&& v) {
     v("Tracking.matchThHigh", match_threshold_high, false);
@@ -81,6 +88,7 @@ struct TrackingOptions {
     v("Tracking.farDepth", far_depth, false);
     v("Tracking.depthTimeCompensation", depth_time_compensation, false);
     v("Tracking.rollingShutterReadout", rolling_shutter_readout, false);
+    v("Tracking.shutterRateSigma", shutter_rate_sigma, false);
   }
 };
 

@@ -10,6 +10,8 @@
 // The translation over the readout is not modelled (it needs the point's depth and is small
 // against the rotation for a hand-held camera).
 
+#include <vector>
+
 #include <Eigen/Core>
 
 #include "voom/core/camera.h"
@@ -26,5 +28,32 @@ struct RollingShutter {
   // moved to the middle row's time. `pinhole` is the undistorted camera.
   Eigen::Vector2d ToMiddleRow(const PinholeCamera& pinhole, double row, const Eigen::Vector2d& ideal) const;
 };
+
+// One match for the rate estimate: a keypoint as detected and its map point in the middle
+// row's camera frame (the frame's current pose).
+struct ShutterMatch {
+  Eigen::Vector2d detected = Eigen::Vector2d::Zero();  // undistorted pixel, as detected (not moved)
+  double row = 0;                                     // raw image row: the keypoint's exposure time
+  Eigen::Vector3d point_cam = Eigen::Vector3d::Zero();
+  double inv_sigma2 = 1;                              // 1 / sigma^2 of the keypoint's pyramid level
+};
+
+struct RateEstimate {
+  Eigen::Vector3d omega = Eigen::Vector3d::Zero();
+  int num_used = 0;  // matches inside the Huber kernel's quadratic zone at the end
+  bool ok = false;   // false: too few usable matches, omega = the prior
+};
+
+// The rotation rate that the shear of the frame's own matches shows. A point's camera
+// coordinates at row time tau = (row / height - 1/2) * readout are Exp(tau omega) x (x: the
+// middle row's), so the rate minimises
+//   sum_i rho(w_i |detected_i - pi(Exp(tau_i omega) x_i)|^2) + |omega - prior|^2 / prior_sigma^2
+// (rho: Huber at the 2-DoF chi2 5.991, as the pose optimiser). Gauss-Newton from the prior.
+// The rows' times average to about zero, so the rate is nearly independent of the middle row's
+// pose and can be solved with the pose held fixed. The prior (the motion model's rate) keeps the
+// components the matches do not show (few rows, a narrow band of keypoints) where they were.
+RateEstimate EstimateRotationRate(const PinholeCamera& pinhole, double readout, double height,
+                                  const std::vector<ShutterMatch>& matches, const Eigen::Vector3d& prior,
+                                  double prior_sigma);
 
 }  // namespace voom

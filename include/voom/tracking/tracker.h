@@ -142,9 +142,12 @@ class Tracker {
   // Creates map points in `keyframe` from its closest depth keypoints (RGB-D).
   void CreatePointsFromDepth(Keyframe* keyframe, Frame& frame, bool initial);
   // Rolling shutter: keypoints moved to the middle row's time under rotation rate omega,
-  // and the rate re-estimated from the frame's first pose (see tracker.cpp).
+  // and the rate re-estimated from the frame's first pose and, with
+  // Tracking.shutterRateSigma, from its local-map pose (see tracker.cpp).
   void MoveToMiddleRow(Frame& frame, const Eigen::Vector3d& omega) const;
-  void RefineRollingShutter(Frame& frame);
+  void RefineRollingShutter(Frame& frame, bool after_local_map);
+  // The rate the shear of the frame's inlier matches shows, with `prior` as its prior.
+  Eigen::Vector3d ShutterRateFromMatches(const Frame& frame, const Eigen::Vector3d& prior) const;
   // Once, at the first velocity: the first keyframe's shear removed (see tracker.cpp).
   bool CorrectInitialKeyframe(Frame& frame);
   bool IsInFrustum(MapPoint* point, const Frame& frame, float min_view_cos) const;
