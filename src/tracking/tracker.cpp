@@ -556,6 +556,10 @@ void Tracker::GuideByObjectPoints(Frame& frame, const ObjectPointCheck& check) {
   for (size_t m : check.agreeing) {
     const auto& [keypoint, p] = object_matches_[m];
     if (frame.points[size_t(keypoint)]) continue;
+    // A point of the previous frame's local map is the local-map search's: it finds it again
+    // at its projection, with the scale and viewing-angle gates a match inside a box lacks.
+    // Guidance is for the points that search cannot reach.
+    if (p->track_reference_for_frame >= frame.id - 1) continue;
     frame.points[size_t(keypoint)] = p;
     frame.outliers[size_t(keypoint)] = false;
     frame.guided[size_t(keypoint)] = true;

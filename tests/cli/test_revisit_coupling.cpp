@@ -75,6 +75,13 @@ std::string MakeRevisit(const std::string& name, const std::string& synth_flags)
   return synth.exit_code == 0 ? seq : std::string();
 }
 
+// O's way back to the old map (stats.json "guided"): guided matches of points far older than the
+// local map (median age >= 10 keyframes) or a snap onto the objects' old points' pose.
+void ExpectOldPointsReachedThroughObjects(const nlohmann::json& guided) {
+  EXPECT_GT(guided["matches"].get<int>(), 0) << guided.dump();
+  EXPECT_TRUE(guided["snaps"].get<int>() >= 1 || guided["median_age_keyframes"].get<double>() >= 10) << guided.dump();
+}
+
 // `voom run` of `seq` into a new folder with `flags`; the folder, or "" after a failure.
 std::string RunOn(const std::string& seq, const std::string& label, const std::string& flags) {
   const std::string out = TempDir(label);
@@ -96,7 +103,7 @@ TEST(RevisitCoupling, ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarv
   const double full_error = RevisitError(seq + "/groundtruth.txt", full + "/trajectory.txt");
   std::printf("[revisit] error at the end of the revisit: points only %.4f m, objects in odometry %.4f m, "
               "objects full %.4f m\n", points_error, odometry_error, full_error);
-  // Measured 0.038 m against 0.0034 m (O) and 0.0040 m (F) (2026-12-17). Points only keeps
+  // Measured 0.038 m against 0.0042 m (O) and 0.0040 m (F) (2026-12-18). Points only keeps
   // centimetres of drift; with objects the old desk points pull the camera back to millimetres.
   EXPECT_GT(points_error, 0.015);
   EXPECT_LT(odometry_error, 0.01);
@@ -104,10 +111,12 @@ TEST(RevisitCoupling, ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarv
   EXPECT_LT(full_error, 0.01);
   EXPECT_LT(full_error, 0.4 * points_error);
 
-  // In odometry, through object-guided matches that survive the pose optimisation.
+  // In odometry, through the objects' old points (guided matches far older than the local map,
+  // or a snap) that survive the pose optimisation.
   const auto odometry_stats = ReadJson(odometry + "/stats.json");
-  EXPECT_GT(odometry_stats["guided"]["matches"].get<int>(), 1000);
-  EXPECT_GT(odometry_stats["guided"]["inliers_after_first_optimisation"].get<int>(), 1000);
+  ExpectOldPointsReachedThroughObjects(odometry_stats["guided"]);
+  EXPECT_GE(odometry_stats["guided"]["inliers_after_first_optimisation"].get<int>(),
+            odometry_stats["guided"]["matches"].get<int>() / 2);
   EXPECT_EQ(ReadJson(points_only + "/stats.json")["guided"]["matches"].get<int>(), 0);
   // Full: tracking sees the drift in the objects' old points and hands it to mapping, whose
   // object-guided fusion corrects it.
@@ -138,13 +147,21 @@ TEST(RevisitCoupling, ObjectGuidedFusionInMappingCorrectsTheDriftOfTheRevisit) {
   EXPECT_GT(points_error, 0.02);
   EXPECT_LT(mapping_error, 0.2 * points_error);
   EXPECT_LT(odometry_error, 0.2 * points_error);
-  // O, without mapping to move the recent map: the tracker sees the old points agree on a pose
-  // centimetres from its own, snaps onto the old map and leaves the drifted keyframes out of its
-  // local map. It does not move the path already made (only mapping's correction does): here,
-  // with 5 cm of drift, the ATE of all frames stays as points only's (0.0247 against 0.0235 m).
+  // O, without mapping to move the recent map, reaches the old map through the objects' old
+  // points, which the local-map search cannot reach: either guided matches of points far older
+  // than the local map (the new keyframe holding them links the old keyframes back into it), or,
+  // when the old points agree on a pose centimetres from the frame's, a snap onto the old map.
+  // Guided matches are only points outside the previous frame's local map; with them the ATE of
+  // all frames is 0.0105 against 0.0235 m points only (2026-12-18; guiding every agreeing point
+  // gave 0.0247 m, through a snap after a transient of mixed matches).
   const auto odometry_stats = ReadJson(odometry + "/stats.json");
-  EXPECT_GE(odometry_stats["guided"]["snaps"].get<int>(), 1);
-  EXPECT_GE(odometry_stats["guided"]["drift_frames"].get<int>(), odometry_stats["guided"]["snaps"].get<int>());
+  const auto& guided = odometry_stats["guided"];
+  ExpectOldPointsReachedThroughObjects(guided);
+  EXPECT_GE(guided["drift_frames"].get<int>(), guided["snaps"].get<int>());
+  const auto ate_of = [&](const std::string& run) {
+    return ComputeAte(ReadTumTrajectory(seq + "/groundtruth.txt"), ReadTumTrajectory(run + "/trajectory.txt")).stats.rmse;
+  };
+  EXPECT_LT(ate_of(odometry), ate_of(points_only));
   EXPECT_EQ(odometry_stats["object_fusion"]["drift_corrections"].get<int>(), 0);
 
   // Through one drift correction of several centimetres, and no guided matching.
