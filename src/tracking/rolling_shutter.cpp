@@ -9,11 +9,13 @@ namespace voom {
 Eigen::Vector2d RollingShutter::ToMiddleRow(const PinholeCamera& pinhole, double row,
                                             const Eigen::Vector2d& ideal) const {
   if (!(readout != 0) || !(height > 0)) return ideal;
-  const double row_time = (row / height - 0.5) * readout;
-  const Vector6d rotation_only = (Vector6d() << -row_time * omega, Eigen::Vector3d::Zero()).finished();
-  const Eigen::Vector3d x = Rigid3::Exp(rotation_only).rotation() * pinhole.Unproject(ideal, 1.0);
+  const Eigen::Vector3d x = RotationOver(-RowTime(row), omega) * pinhole.Unproject(ideal, 1.0);
   if (!(x.z() > 1e-9)) return ideal;
   return pinhole.ProjectUndistorted(x);
+}
+
+Eigen::Quaterniond RollingShutter::RotationOver(double tau, const Eigen::Vector3d& omega) {
+  return Rigid3::Exp((Vector6d() << tau * omega, Eigen::Vector3d::Zero()).finished()).rotation();
 }
 
 RateEstimate EstimateRotationRate(const PinholeCamera& pinhole, double readout, double height,
@@ -25,6 +27,7 @@ RateEstimate EstimateRotationRate(const PinholeCamera& pinhole, double readout, 
   constexpr double kHuberChi2 = 5.991;
   const double delta = std::sqrt(kHuberChi2);
   const double prior_weight = 1.0 / (prior_sigma * prior_sigma);
+  const RollingShutter timing{Eigen::Vector3d::Zero(), readout, height};
   Eigen::Vector3d omega = prior;
   int used = 0;
   for (int iteration = 0; iteration < 5; ++iteration) {
@@ -32,10 +35,10 @@ RateEstimate EstimateRotationRate(const PinholeCamera& pinhole, double readout, 
     Eigen::Vector3d rhs = prior_weight * (prior - omega);
     used = 0;
     for (const ShutterMatch& m : matches) {
-      const double tau = (m.row / height - 0.5) * readout;
-      const Eigen::Vector3d y = Rigid3::Exp((Vector6d() << tau * omega, Eigen::Vector3d::Zero()).finished()).rotation() *
-                                m.point_cam;
+      const double tau = timing.RowTime(m.row);
+      const Eigen::Vector3d y = RollingShutter::RotationOver(tau, omega) * m.point_cam;
       if (!(y.z() > 1e-6)) continue;
+      // Projected here rather than by PinholeCamera: the Jacobian needs the same 1 / z.
       const double inv_z = 1.0 / y.z();
       const Eigen::Vector2d predicted(pinhole.fx * y.x() * inv_z + pinhole.cx, pinhole.fy * y.y() * inv_z + pinhole.cy);
       const Eigen::Vector2d r = m.detected - predicted;

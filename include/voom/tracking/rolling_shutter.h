@@ -13,6 +13,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "voom/core/camera.h"
 #include "voom/core/rigid3.h"
@@ -27,6 +28,12 @@ struct RollingShutter {
   // The ideal (undistorted) pixel `ideal` of a keypoint detected on raw image row `row`,
   // moved to the middle row's time. `pinhole` is the undistorted camera.
   Eigen::Vector2d ToMiddleRow(const PinholeCamera& pinhole, double row, const Eigen::Vector2d& ideal) const;
+
+  // Exposure time of raw image row `row` relative to the middle row's: (row / height - 1/2) * readout.
+  double RowTime(double row) const { return (row / height - 0.5) * readout; }
+  // The rotation Exp(tau omega) that takes a static point's camera coordinates from the
+  // middle row's time to tau later.
+  static Eigen::Quaterniond RotationOver(double tau, const Eigen::Vector3d& omega);
 };
 
 // One match for the rate estimate: a keypoint as detected and its map point in the middle
@@ -40,7 +47,7 @@ struct ShutterMatch {
 
 struct RateEstimate {
   Eigen::Vector3d omega = Eigen::Vector3d::Zero();
-  int num_used = 0;  // matches inside the Huber kernel's quadratic zone at the end
+  int num_used = 0;  // matches inside the Huber kernel's quadratic zone in the last Gauss-Newton step
   bool ok = false;   // false: too few usable matches, omega = the prior
 };
 
