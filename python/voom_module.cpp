@@ -642,6 +642,11 @@ py::dict StatsDict(const RunStats& s) {
   local_map["object_keyframes"] = s.local_map_object_keyframes;
   local_map["object_keyframes_median_per_frame"] = s.local_map_object_keyframes_median;
   out["local_map"] = local_map;
+  py::dict local_ba;
+  local_ba["windows"] = s.local_ba_windows, local_ba["object_keyframes"] = s.local_ba_object_keyframes;
+  local_ba["object_keyframes_median_per_window"] = s.local_ba_object_keyframes_median;
+  local_ba["object_keyframes_max_per_window"] = s.local_ba_object_keyframes_max;
+  out["local_ba"] = local_ba;
   out["timing_ms"] = timing;
   return out;
 }

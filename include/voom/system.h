@@ -141,6 +141,10 @@ struct RunStats {
   // Keyframes that joined the tracker's local map through objects: total and median per frame.
   size_t local_map_object_keyframes = 0;
   double local_map_object_keyframes_median = 0;
+  // Local BA windows collected, and the keyframes that joined them through the object graph
+  // (objects in mapping: total, median and most per window).
+  size_t local_ba_windows = 0, local_ba_object_keyframes = 0, local_ba_object_keyframes_max = 0;
+  double local_ba_object_keyframes_median = 0;
   // Frames whose objects' old points showed drift (a keyframe asked for); with objects in
   // odometry only, those the tracker snapped onto the old map.
   size_t guided_drift_frames = 0, guided_snaps = 0;

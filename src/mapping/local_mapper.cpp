@@ -510,13 +510,16 @@ std::unique_ptr<LocalMapper::BundleAdjustmentJob> LocalMapper::CollectBundleAdju
     n->ba_local_for_keyframe = keyframe->id;
     local.push_back(n);
   }
+  size_t through_objects = 0;
   if (extra_ba_keyframes) {
     for (Keyframe* n : extra_ba_keyframes(keyframe)) {
       if (!n || n->bad || n->ba_local_for_keyframe == keyframe->id) continue;
       n->ba_local_for_keyframe = keyframe->id;
       local.push_back(n);
+      ++through_objects;
     }
   }
+  ba_object_keyframes_.push_back(double(through_objects));
   for (Keyframe* kf : local) {
     for (MapPoint* p : kf->MapPoints()) {
       if (p->ba_local_for_keyframe == keyframe->id) continue;

@@ -407,6 +407,13 @@ RunStats System::Stats() const {
   s.local_map_object_keyframes_median = median(guided.local_map_keyframes);
   s.guided_drift_frames = guided.drift_frames;
   s.guided_snaps = guided.snaps;
+  const std::vector<double>& ba_objects = impl_->mapper.ba_object_keyframes();
+  s.local_ba_windows = ba_objects.size();
+  for (double n : ba_objects) {
+    s.local_ba_object_keyframes += size_t(n);
+    s.local_ba_object_keyframes_max = std::max(s.local_ba_object_keyframes_max, size_t(n));
+  }
+  s.local_ba_object_keyframes_median = median(ba_objects);
   const LocalMapper::ObjectFusionStats& fusion = impl_->mapper.object_fusion_stats();
   s.object_fusion_keyframes = fusion.keyframes;
   s.object_fusion_points = fusion.points;

@@ -84,6 +84,8 @@ def test_run_sequence_gives_the_cli_files_byte_for_byte(synthetic, python_run):
         assert stats[key] == cli[key], key
     for key in ["matches", "drift_frames", "snaps"]:
         assert stats["guided"][key] == cli["guided"][key], key
+    assert stats["local_ba"] == cli["local_ba"]
+    assert stats["local_ba"]["windows"] > 0
     assert python_run["progress"] == [(i, 60) for i in range(1, 61)]
 
 

@@ -59,6 +59,9 @@ void ExpectStatsEqual(const RunStats& s, const nlohmann::json& j) {
   EXPECT_EQ(s.guided_matches, j["guided"]["matches"].get<size_t>());
   EXPECT_EQ(s.guided_inliers, j["guided"]["inliers_after_first_optimisation"].get<size_t>());
   EXPECT_EQ(s.local_map_object_keyframes, j["local_map"]["object_keyframes"].get<size_t>());
+  EXPECT_EQ(s.local_ba_windows, j["local_ba"]["windows"].get<size_t>());
+  EXPECT_EQ(s.local_ba_object_keyframes, j["local_ba"]["object_keyframes"].get<size_t>());
+  EXPECT_EQ(s.local_ba_object_keyframes_max, j["local_ba"]["object_keyframes_max_per_window"].get<size_t>());
   EXPECT_EQ(s.guided_drift_frames, j["guided"]["drift_frames"].get<size_t>());
   EXPECT_EQ(s.guided_snaps, j["guided"]["snaps"].get<size_t>());
   EXPECT_EQ(s.object_fusion_keyframes, j["object_fusion"]["keyframes"].get<size_t>());

@@ -78,6 +78,9 @@ class LocalMapper : public KeyframeSink {
   std::function<void(Keyframe* keyframe)> on_keyframe_culled;
 
   size_t num_bundle_adjustments() const { return num_ba_; }
+  // Per local BA window collected: the keyframes that joined it through objects
+  // (`extra_ba_keyframes`, not already in it as point-covisible ones).
+  const std::vector<double>& ba_object_keyframes() const { return ba_object_keyframes_; }
   // Object-guided fusion over the run (object_point_fusion.h).
   struct ObjectFusionStats {
     size_t keyframes = 0;                // keyframes that took old points or a correction
@@ -142,6 +145,7 @@ class LocalMapper : public KeyframeSink {
   uint64_t inserted_ = 0, popped_ = 0, apply_through_ = 0;
   std::list<MapPoint*> recent_points_;
   size_t num_ba_ = 0;
+  std::vector<double> ba_object_keyframes_;
   ObjectFusionStats object_fusion_stats_;
   std::thread thread_;
 };
