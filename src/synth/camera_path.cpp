@@ -186,4 +186,12 @@ std::vector<Rigid3> CameraPath(Preset preset, uint64_t seed, int frames, double 
   return path;
 }
 
+std::vector<Rigid3> RowPoses(Preset preset, uint64_t seed, double seconds, double readout, int height) {
+  std::vector<Rigid3> poses;
+  poses.reserve(height > 0 ? height : 0);
+  for (int y = 0; y < height; ++y)
+    poses.push_back(CameraPose(preset, seed, seconds + (double(y) / height - 0.5) * readout));
+  return poses;
+}
+
 }  // namespace voom::synth

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <opencv2/core.hpp>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -25,15 +26,15 @@ constexpr float kFadeFootprint0 = 0.002f;
 struct PreparedPrimitive {
   const Primitive* primitive;
   Eigen::Matrix3d local_from_world;
-  Eigen::Vector3d origin_local;
+  Eigen::Vector3d origin_local = Eigen::Vector3d::Zero();  // set by PlaceOrigin
   // Bounding sphere (world centre minus ray origin, squared radius); planes have none.
   bool has_sphere = false;
-  Eigen::Vector3d center_from_origin;
+  Eigen::Vector3d center_from_origin = Eigen::Vector3d::Zero();
   double center_distance2 = 0;  // |centre - origin|^2
   double radius2 = 0;
   // Planes: world normal and signed height of the origin above the plane, so the hit is
   // s = -height / (normal . d) without a change of frame.
-  Eigen::Vector3d plane_normal_world;
+  Eigen::Vector3d plane_normal_world = Eigen::Vector3d::Zero();
   double origin_height = 0;
   // Texture loss (RenderOptions::surface_texture < 1, non-object primitives only).
   bool faded = false;
@@ -54,7 +55,9 @@ struct PreparedScene {
   double group_radius2 = 0;
 };
 
-PreparedScene Prepare(const SynthScene& scene, const Eigen::Vector3d& origin_world, double surface_texture) {
+// The pose-independent part of a view: primitive frames, plane normals, radii and the
+// faded surfaces' mean albedos. PlaceOrigin completes it for one ray origin.
+PreparedScene PrepareScene(const SynthScene& scene, double surface_texture) {
   PreparedScene prepared;
   for (const Primitive& prim : scene.primitives()) {
     PreparedPrimitive p;
@@ -66,38 +69,48 @@ PreparedScene Prepare(const SynthScene& scene, const Eigen::Vector3d& origin_wor
           p.mean_albedo[face][k] = MeanAlbedo(prim, face, kFadeFootprint0 * float(1 << k));
     }
     p.local_from_world = prim.world_from_local.RotationMatrix().transpose();
-    p.origin_local = p.local_from_world * (origin_world - prim.world_from_local.translation());
     if (prim.shape == Shape::kPlane) {
       p.plane_normal_world = prim.world_from_local.RotationMatrix().col(2);
-      p.origin_height = p.origin_local.z();
       prepared.planes.push_back(p);
       continue;
     }
     const double radius = prim.shape == Shape::kBox ? prim.half_size.norm() : prim.half_size.maxCoeff();
-    p.center_from_origin = prim.world_from_local.translation() - origin_world;
-    p.center_distance2 = p.center_from_origin.squaredNorm();
     p.radius2 = radius * radius;
+    prepared.solids.push_back(p);
+  }
+  return prepared;
+}
+
+// Sets every origin-dependent field of `prepared` for rays from `origin_world`.
+void PlaceOrigin(const Eigen::Vector3d& origin_world, PreparedScene* prepared) {
+  for (PreparedPrimitive& p : prepared->planes) {
+    p.origin_local = p.local_from_world * (origin_world - p.primitive->world_from_local.translation());
+    p.origin_height = p.origin_local.z();
+  }
+  for (PreparedPrimitive& p : prepared->solids) {
+    const Eigen::Vector3d& center = p.primitive->world_from_local.translation();
+    p.origin_local = p.local_from_world * (origin_world - center);
+    p.center_from_origin = center - origin_world;
+    p.center_distance2 = p.center_from_origin.squaredNorm();
     // No culling when the camera is inside the sphere (cannot happen on the default
     // paths, but keeps the renderer correct for any pose).
     p.has_sphere = p.center_distance2 > p.radius2;
-    prepared.solids.push_back(p);
   }
-  if (!prepared.solids.empty()) {
-    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-    for (const auto& p : prepared.solids) centroid += p.center_from_origin;
-    centroid /= double(prepared.solids.size());
-    double radius = 0;
-    bool all = true;
-    for (const auto& p : prepared.solids) {
-      radius = std::max(radius, (p.center_from_origin - centroid).norm() + std::sqrt(p.radius2));
-      all = all && p.has_sphere;
-    }
-    prepared.group_center_from_origin = centroid;
-    prepared.group_center_distance2 = centroid.squaredNorm();
-    prepared.group_radius2 = radius * radius;
-    prepared.has_group_sphere = all && prepared.group_center_distance2 > prepared.group_radius2;
+  prepared->has_group_sphere = false;
+  if (prepared->solids.empty()) return;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : prepared->solids) centroid += p.center_from_origin;
+  centroid /= double(prepared->solids.size());
+  double radius = 0;
+  bool all = true;
+  for (const auto& p : prepared->solids) {
+    radius = std::max(radius, (p.center_from_origin - centroid).norm() + std::sqrt(p.radius2));
+    all = all && p.has_sphere;
   }
-  return prepared;
+  prepared->group_center_from_origin = centroid;
+  prepared->group_center_distance2 = centroid.squaredNorm();
+  prepared->group_radius2 = radius * radius;
+  prepared->has_group_sphere = all && prepared->group_center_distance2 > prepared->group_radius2;
 }
 
 // Ray-sphere rejection for the ray s d (s > 0) and a sphere at c (origin outside):
@@ -223,15 +236,74 @@ void CorruptDepth(const cv::Mat& clean, const cv::Mat& incidence_cos, const Dept
   });
 }
 
-}  // namespace
+// Shading of one image row: the image-wide constants and the outputs.
+struct RowRenderer {
+  const PinholeCamera& camera;
+  double inv_fx, inv_fy;
+  float mean_focal;
+  float contrast;  // RenderOptions::surface_texture
+  RenderedFrame* frame;
+  cv::Mat* incidence_cos;
 
-RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera, const Rigid3& world_from_cam,
-                          const RenderOptions& options) {
+  void Render(const PreparedScene& prepared, const Eigen::Matrix3d& world_from_cam_rotation, int v) const;
+};
+
+void RowRenderer::Render(const PreparedScene& prepared, const Eigen::Matrix3d& world_from_cam_rotation,
+                         int v) const {
+  uint8_t* color = frame->color.ptr<uint8_t>(v);
+  float* depth = frame->depth.ptr<float>(v);
+  uint8_t* ids = frame->instances.ptr<uint8_t>(v);
+  float* cosr = incidence_cos->ptr<float>(v);
+  const double y = (v - camera.cy) * inv_fy;
+  for (int u = 0; u < camera.width; ++u) {
+    const Eigen::Vector3d dir_cam((u - camera.cx) * inv_fx, y, 1.0);
+    const Eigen::Vector3d dir = world_from_cam_rotation * dir_cam;
+    const PixelHit hit = Trace(prepared, dir);
+    if (!hit.prim) {
+      color[3 * u] = color[3 * u + 1] = color[3 * u + 2] = 0;
+      depth[u] = 0;
+      ids[u] = 0;
+      cosr[u] = 0;
+      continue;
+    }
+    const Primitive& prim = *hit.prim->primitive;
+    Eigen::Vector3d normal = (prim.world_from_local.rotation() * hit.normal_local).normalized();
+    const double dir_norm = dir.norm();
+    double cos_in = normal.dot(dir) / dir_norm;
+    if (cos_in > 0) normal = -normal;
+    cos_in = std::abs(cos_in);
+    const Eigen::Vector3d point_local = hit.prim->origin_local + hit.s * (hit.prim->local_from_world * dir);
+    // Metres per pixel on the surface, stretched by the incidence (clamped at ~80 deg).
+    const float footprint = float(hit.s * dir_norm / mean_focal / std::max(cos_in, 0.17));
+    Eigen::Vector3f albedo = SurfaceAlbedo(prim, point_local, hit.normal_local, footprint);
+    if (hit.prim->faded) {
+      const Eigen::Vector3f* means = hit.prim->mean_albedo[FaceIndex(prim, hit.normal_local)];
+      const float level = std::min(std::max(std::log2(footprint / kFadeFootprint0), 0.0f), kFadeLevels - 1.0f);
+      const int k = std::min(int(level), kFadeLevels - 2);
+      const Eigen::Vector3f mean = means[k] + (level - k) * (means[k + 1] - means[k]);
+      albedo = mean + contrast * (albedo - mean);
+    }
+    const float light = Shade(normal);
+    color[3 * u + 0] = ToByte(albedo.z() * light);  // BGR
+    color[3 * u + 1] = ToByte(albedo.y() * light);
+    color[3 * u + 2] = ToByte(albedo.x() * light);
+    depth[u] = float(hit.s);
+    ids[u] = uint8_t(prim.object_id);
+    cosr[u] = float(cos_in);
+  }
+}
+
+// Renders with one pose for every row (poses.size() == 1) or one pose per row
+// (poses.size() == camera.height).
+RenderedFrame RenderWithPoses(const SynthScene& scene, const PinholeCamera& camera,
+                              const std::vector<Rigid3>& world_from_cam, const RenderOptions& options) {
   if (camera.width <= 0 || camera.height <= 0 || !(camera.fx > 0) || !(camera.fy > 0))
     throw ConfigError("synth: camera needs a positive size and focal length");
   if (scene.primitives().empty()) throw ConfigError("synth: empty scene");
   for (const auto& object : scene.objects())
     if (object.id > 255) throw ConfigError("synth: at most 255 objects fit the 8-bit instance mask");
+  if (!(options.surface_texture >= 0.0 && options.surface_texture <= 1.0))
+    throw ConfigError("synth: surface texture contrast must be in [0, 1]");
 
   const int w = camera.width, h = camera.height;
   RenderedFrame frame;
@@ -240,58 +312,26 @@ RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera, 
   frame.instances.create(h, w, CV_8U);
   cv::Mat incidence_cos(h, w, CV_32F);
 
-  const Eigen::Vector3d origin = world_from_cam.translation();
-  const Eigen::Matrix3d world_from_cam_rotation = world_from_cam.RotationMatrix();
-  if (!(options.surface_texture >= 0.0 && options.surface_texture <= 1.0))
-    throw ConfigError("synth: surface texture contrast must be in [0, 1]");
-  const PreparedScene prepared = Prepare(scene, origin, options.surface_texture);
-  const float contrast = float(options.surface_texture);
-  const double inv_fx = 1.0 / camera.fx, inv_fy = 1.0 / camera.fy;
-  const float mean_focal = float(0.5 * (camera.fx + camera.fy));
-
-  ParallelRows(h, options.threads, [&](int v) {
-    uint8_t* color = frame.color.ptr<uint8_t>(v);
-    float* depth = frame.depth.ptr<float>(v);
-    uint8_t* ids = frame.instances.ptr<uint8_t>(v);
-    float* cosr = incidence_cos.ptr<float>(v);
-    const double y = (v - camera.cy) * inv_fy;
-    for (int u = 0; u < w; ++u) {
-      const Eigen::Vector3d dir_cam((u - camera.cx) * inv_fx, y, 1.0);
-      const Eigen::Vector3d dir = world_from_cam_rotation * dir_cam;
-      const PixelHit hit = Trace(prepared, dir);
-      if (!hit.prim) {
-        color[3 * u] = color[3 * u + 1] = color[3 * u + 2] = 0;
-        depth[u] = 0;
-        ids[u] = 0;
-        cosr[u] = 0;
-        continue;
-      }
-      const Primitive& prim = *hit.prim->primitive;
-      Eigen::Vector3d normal = (prim.world_from_local.rotation() * hit.normal_local).normalized();
-      const double dir_norm = dir.norm();
-      double cos_in = normal.dot(dir) / dir_norm;
-      if (cos_in > 0) normal = -normal;
-      cos_in = std::abs(cos_in);
-      const Eigen::Vector3d point_local = hit.prim->origin_local + hit.s * (hit.prim->local_from_world * dir);
-      // Metres per pixel on the surface, stretched by the incidence (clamped at ~80 deg).
-      const float footprint = float(hit.s * dir_norm / mean_focal / std::max(cos_in, 0.17));
-      Eigen::Vector3f albedo = SurfaceAlbedo(prim, point_local, hit.normal_local, footprint);
-      if (hit.prim->faded) {
-        const Eigen::Vector3f* means = hit.prim->mean_albedo[FaceIndex(prim, hit.normal_local)];
-        const float level = std::min(std::max(std::log2(footprint / kFadeFootprint0), 0.0f), kFadeLevels - 1.0f);
-        const int k = std::min(int(level), kFadeLevels - 2);
-        const Eigen::Vector3f mean = means[k] + (level - k) * (means[k + 1] - means[k]);
-        albedo = mean + contrast * (albedo - mean);
-      }
-      const float light = Shade(normal);
-      color[3 * u + 0] = ToByte(albedo.z() * light);  // BGR
-      color[3 * u + 1] = ToByte(albedo.y() * light);
-      color[3 * u + 2] = ToByte(albedo.x() * light);
-      depth[u] = float(hit.s);
-      ids[u] = uint8_t(prim.object_id);
-      cosr[u] = float(cos_in);
-    }
-  });
+  PreparedScene prepared = PrepareScene(scene, options.surface_texture);
+  const RowRenderer renderer{camera,
+                             1.0 / camera.fx,
+                             1.0 / camera.fy,
+                             float(0.5 * (camera.fx + camera.fy)),
+                             float(options.surface_texture),
+                             &frame,
+                             &incidence_cos};
+  if (world_from_cam.size() == 1) {
+    // Global shutter: the scene is placed once for the whole image.
+    PlaceOrigin(world_from_cam[0].translation(), &prepared);
+    const Eigen::Matrix3d rotation = world_from_cam[0].RotationMatrix();
+    ParallelRows(h, options.threads, [&](int v) { renderer.Render(prepared, rotation, v); });
+  } else {
+    ParallelRows(h, options.threads, [&](int v) {
+      PreparedScene row = prepared;
+      PlaceOrigin(world_from_cam[size_t(v)].translation(), &row);
+      renderer.Render(row, world_from_cam[size_t(v)].RotationMatrix(), v);
+    });
+  }
 
   frame.true_depth = frame.depth;
   if (options.depth_noise.enabled) {
@@ -301,6 +341,21 @@ RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera, 
     frame.depth = noisy;
   }
   return frame;
+}
+
+}  // namespace
+
+RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera, const Rigid3& world_from_cam,
+                          const RenderOptions& options) {
+  return RenderWithPoses(scene, camera, {world_from_cam}, options);
+}
+
+RenderedFrame RenderFrameRowPoses(const SynthScene& scene, const PinholeCamera& camera,
+                                  const std::vector<Rigid3>& world_from_cam_per_row, const RenderOptions& options) {
+  if (camera.height <= 0 || world_from_cam_per_row.size() != size_t(camera.height))
+    throw ConfigError("synth: a rolling-shutter rendering needs one pose per image row (" +
+                      std::to_string(camera.height) + "), got " + std::to_string(world_from_cam_per_row.size()));
+  return RenderWithPoses(scene, camera, world_from_cam_per_row, options);
 }
 
 cv::Mat DepthToU16(const cv::Mat& depth_m, double factor) {

@@ -1,9 +1,10 @@
 #pragma once
 // CPU ray caster for SynthScene: colour, depth and instance-id images of one view.
-// Every pixel is a pure function of (scene, camera, pose, options, pixel), so the result
+// Every pixel is a pure function of (scene, camera, its row's pose, options, pixel), so the result
 // is identical for any thread count.
 #include <cstdint>
 #include <opencv2/core/mat.hpp>
+#include <vector>
 
 #include "voom/core/camera.h"
 #include "voom/core/rigid3.h"
@@ -46,6 +47,13 @@ struct RenderedFrame {
 // Pixel (u, v) looks along K^-1 (u, v, 1) with the origin at the top-left pixel centre.
 RenderedFrame RenderFrame(const SynthScene& scene, const PinholeCamera& camera, const Rigid3& world_from_cam,
                           const RenderOptions& options);
+
+// Rolling shutter: image row v is rendered from world_from_cam_per_row[v] (colour, depth as
+// z in that row's camera, instances, true_depth); the depth noise is applied to the whole
+// image as in RenderFrame. With every pose equal the result is RenderFrame's. Throws
+// ConfigError unless there is exactly one pose per row (camera.height).
+RenderedFrame RenderFrameRowPoses(const SynthScene& scene, const PinholeCamera& camera,
+                                  const std::vector<Rigid3>& world_from_cam_per_row, const RenderOptions& options);
 
 // Depth in metres -> 16-bit PNG values round(z * factor), 0 stays 0, clamped to 65535.
 cv::Mat DepthToU16(const cv::Mat& depth_m, double factor);
