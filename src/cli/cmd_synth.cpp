@@ -26,6 +26,7 @@ struct SynthArgs {
   bool exact_depth = false, noisy_depth = false;
   bool texture_loss = false;
   double texture_residual = 0.15;
+  double readout = 0;
 };
 
 }  // namespace
@@ -81,6 +82,11 @@ void AddSynthCommand(CLI::App& app, CommandAction& action) {
   sub->add_option("--texture-residual", args->texture_residual,
                   "Contrast the lost textures keep, 0 (flat) to 1 (no loss)")
       ->default_val(0.15);
+  sub->add_option("--readout", args->readout,
+                  "Rolling shutter: seconds from the first image row's exposure to the last (colour and "
+                  "depth), below 1/fps; 0 = global shutter. camera.yaml states it, groundtruth.txt is "
+                  "the middle row's pose")
+      ->default_val(0.0);
 
   sub->callback([&action, args, frames, jitter, miss, fp, flip, smin, smax, fmin, fmax, pixels] {
     action = [args, frames, jitter, miss, fp, flip, smin, smax, fmin, fmax, pixels] {
@@ -110,6 +116,7 @@ void AddSynthCommand(CLI::App& app, CommandAction& action) {
       if (args->noisy_depth) options.depth_noise.enabled = true;
       options.texture_loss = args->texture_loss;
       options.texture_residual = args->texture_residual;
+      options.readout = args->readout;
       const synth::SynthReport report = synth::GenerateSequence(options);
       std::fprintf(stderr,
                    "voom synth: %d frames, %zu detections -> %s (%.1f s, %.1f frames/s; median ray casting "

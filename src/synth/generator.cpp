@@ -76,6 +76,15 @@ void SynthOptions::Check() const {
     throw ConfigError("synth: --texture-loss needs --preset revisit");
   if (!(texture_residual >= 0 && texture_residual <= 1))
     throw ConfigError("synth: --texture-residual must be in [0, 1]");
+  // Below one frame interval (and the camera file's limit of 1 s): rows of consecutive
+  // frames must not overlap in time.
+  const double max_readout = std::min(1.0, 1.0 / fps);
+  if (!(readout >= 0 && readout < max_readout)) {
+    char buffer[160];
+    std::snprintf(buffer, sizeof(buffer), "synth: --readout must be in [0, %g) seconds (one frame interval), got %g",
+                  max_readout, readout);
+    throw ConfigError(buffer);
+  }
   detection.Check();
 }
 
@@ -92,7 +101,7 @@ PinholeCamera SynthCamera(int width, int height) {
   return camera;
 }
 
-SystemConfig SynthConfig(const PinholeCamera& camera, double fps) {
+SystemConfig SynthConfig(const PinholeCamera& camera, double fps, double readout) {
   SystemConfig config;
   config.camera = camera;
   config.fps = fps;
@@ -101,7 +110,7 @@ SystemConfig SynthConfig(const PinholeCamera& camera, double fps) {
   config.th_depth = 40.0;
   config.depth_map_factor = 5000.0;
   config.source = "voom synth";
-  config.tracking.rolling_shutter_readout = 0;  // the ray caster exposes every row at once
+  config.tracking.rolling_shutter_readout = readout;
   return config;
 }
 
@@ -135,6 +144,16 @@ void WritePng(const std::string& path, const cv::Mat& image) {
   }
   if (!ok) throw OutputError("cannot write " + path);
   atomic.Commit();
+}
+
+// Frame i at path time i / fps; with a rolling shutter every row from its own pose.
+RenderedFrame RenderSynthFrame(const SynthSetup& setup, const SynthOptions& options, int i,
+                               const RenderOptions& render_options) {
+  if (options.readout == 0)
+    return RenderFrame(setup.scene, setup.camera, setup.trajectory[size_t(i)].world_from_cam, render_options);
+  const std::vector<Rigid3> rows =
+      RowPoses(options.preset, options.seed, i / options.fps, options.readout, setup.camera.height);
+  return RenderFrameRowPoses(setup.scene, setup.camera, rows, render_options);
 }
 
 void WriteList(const std::string& path, const std::string& header, const std::vector<std::string>& lines) {
@@ -179,7 +198,7 @@ SynthReport GenerateSequence(const SynthOptions& options) {
 
   const SynthSetup setup = BuildSynthSetup(options.preset, options.seed, options.frames, options.width,
                                            options.height, options.fps);
-  const SystemConfig config = SynthConfig(setup.camera, options.fps);
+  const SystemConfig config = SynthConfig(setup.camera, options.fps, options.readout);
 
   std::vector<int> categories;
   for (const auto& object : setup.scene.objects()) categories.push_back(object.category);
@@ -210,7 +229,9 @@ SynthReport GenerateSequence(const SynthOptions& options) {
     if (options.texture_loss)
       render_options.surface_texture =
           1.0 - RevisitTextureLoss(i / options.fps) * (1.0 - options.texture_residual);
-    RenderedFrame frame = RenderFrame(setup.scene, setup.camera, stamped.world_from_cam, render_options);
+    const RenderedFrame frame = RenderSynthFrame(setup, options, i, render_options);
+    // The detector takes no pose: it reads the rendered mask, so with a rolling shutter its
+    // detections show the shear as a real detector's would.
     const std::vector<InstanceDetection> truth =
         DetectInstances(frame.instances, setup.scene, options.detection.min_visible_pixels);
     FrameDetections frame_detections;
@@ -224,7 +245,9 @@ SynthReport GenerateSequence(const SynthOptions& options) {
     if (pending_write.valid()) write_ms.push_back(pending_write.get());
     cv::Mat depth16 = DepthToU16(frame.depth, config.depth_map_factor);
     cv::Mat color = frame.color;
-    // The visibility test of the ground-truth surface rides along (one task at a time).
+    // The visibility test of the ground-truth surface rides along (one task at a time). With a
+    // rolling shutter it uses the middle row's pose: a triangle whose own row moved it off
+    // the tolerance (1 cm + 1% depth) is left to another frame.
     const cv::Mat true_depth = frame.true_depth;
     const Rigid3 world_from_cam = stamped.world_from_cam;
     pending_write = std::async(std::launch::async, [out, name, color, depth16, true_depth, world_from_cam, &seen,

@@ -160,5 +160,45 @@ TEST(SynthCli, BadArgumentsFailWithAMessage) {
   EXPECT_EQ(result.exit_code, 1) << result.output;
 }
 
+// --readout: rows from their own poses, camera.yaml states the readout, ground truth is the
+// middle row's pose and so the same file as with a global shutter.
+TEST(SynthCli, ReadoutRendersRowsAtTheirTimesKeepingGroundTruth) {
+  const std::string global = test::TempDir("global"), rolling = test::TempDir("rolling");
+  const std::string common = std::string(kSmall) + " --preset hard --exact-depth --seed 4";
+  ASSERT_EQ(test::RunVoom("synth --out " + global + common).exit_code, 0);
+  const auto result = test::RunVoom("synth --out " + rolling + common + " --readout 0.025");
+  ASSERT_EQ(result.exit_code, 0) << result.output;
+
+  EXPECT_EQ(SystemConfig::Load(global + "/camera.yaml").tracking.rolling_shutter_readout, 0.0);
+  EXPECT_EQ(SystemConfig::Load(rolling + "/camera.yaml").tracking.rolling_shutter_readout, 0.025);
+  EXPECT_NE(ReadAll(rolling + "/camera.yaml").find("Tracking.rollingShutterReadout: 0.025\n"), std::string::npos);
+  EXPECT_EQ(ReadAll(global + "/groundtruth.txt"), ReadAll(rolling + "/groundtruth.txt"));
+
+  // Depth of frame 6 is the rendering with one pose per row, and differs from the global one.
+  const SynthSetup setup = BuildSynthSetup(Preset::kHard, 4, kFrames, 320, 240);
+  const std::vector<Rigid3> rows = RowPoses(Preset::kHard, 4, 6 / 30.0, 0.025, 240);
+  const RenderedFrame frame = RenderFrameRowPoses(setup.scene, setup.camera, rows, RenderOptions());
+  const TumSequence sequence = TumSequence::Open(rolling);
+  const cv::Mat depth16 = cv::imread(sequence.DepthPath(6), cv::IMREAD_UNCHANGED);
+  EXPECT_EQ(cv::norm(depth16, DepthToU16(frame.depth, 5000), cv::NORM_INF), 0);
+  const cv::Mat global16 = cv::imread(TumSequence::Open(global).DepthPath(6), cv::IMREAD_UNCHANGED);
+  EXPECT_GT(cv::norm(depth16, global16, cv::NORM_INF), 0);
+}
+
+TEST(SynthCli, BadReadoutIsRefusedNamingTheOption) {
+  const std::string out = test::TempDir("bad_readout");
+  for (const char* value : {"-0.001", "nan", "inf", "0.034", "1e9"}) {
+    const auto result = test::RunVoom("synth --out " + out + kSmall + " --readout " + value);
+    EXPECT_NE(result.exit_code, 0) << value;
+    EXPECT_NE(result.output.find("--readout"), std::string::npos) << value << "\n" << result.output;
+  }
+  // One frame interval at 60 fps is 16.7 ms.
+  const auto result = test::RunVoom("synth --out " + out + kSmall + " --fps 60 --readout 0.02");
+  EXPECT_NE(result.exit_code, 0);
+  EXPECT_NE(result.output.find("--readout"), std::string::npos) << result.output;
+  EXPECT_FALSE(fs::exists(fs::path(out) / "camera.yaml"));
+  EXPECT_FALSE(fs::exists(fs::path(out) / "rgb"));
+}
+
 }  // namespace
 }  // namespace voom::synth

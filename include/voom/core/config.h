@@ -63,7 +63,7 @@ struct TrackingOptions {
   // Tracking.rollingShutterReadout: time (s) from the colour image's first row to its last.
   // Keypoints are moved to the middle row's time by the motion model's rotation (see
   // tracking/rolling_shutter.h). The default is the Kinect v1 colour camera's (README, "Point
-  // core on real data"); 0 = global shutter (ORB-SLAM2; voom synth writes 0).
+  // core on real data"); 0 = global shutter (ORB-SLAM2; voom synth writes its --readout, 0 by default).
   double rolling_shutter_readout = 0.02;
   // Tracking.shutterRateSigma: the rotation rate behind the shear is solved from the frame's
   // own matches (after the first pose and again after the local map's) with the pose

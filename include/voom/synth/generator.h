@@ -29,6 +29,10 @@ struct SynthOptions {
   // schedule), fading to their mean albedo with this much contrast left; objects keep theirs.
   bool texture_loss = false;
   double texture_residual = 0.15;
+  // Rolling shutter of the colour and depth images, seconds from the first row to the last
+  // (RowPoses); 0 = global shutter. Must be below one frame interval (1 / fps). The ground
+  // truth stays the middle row's pose; camera.yaml states it as Tracking.rollingShutterReadout.
+  double readout = 0;
   // Throws ConfigError naming the option.
   void Check() const;
 };
@@ -45,8 +49,9 @@ SynthOptions PresetOptions(Preset preset);
 // TUM fr1 intrinsics (fx 517.3, fy 516.5, cx 318.6, cy 255.3 at 640x480) scaled to the
 // image size, no distortion.
 PinholeCamera SynthCamera(int width = 640, int height = 480);
-// camera.yaml contents: the camera, fps, DepthMapFactor 5000, bf 40, ThDepth 40.
-SystemConfig SynthConfig(const PinholeCamera& camera, double fps = 30.0);
+// camera.yaml contents: the camera, fps, DepthMapFactor 5000, bf 40, ThDepth 40, the
+// rolling-shutter readout (s).
+SystemConfig SynthConfig(const PinholeCamera& camera, double fps = 30.0, double readout = 0.0);
 
 // Timestamp of frame i (s) and the image file basename it gets ("%.6f.png").
 double FrameTimestamp(int index, double fps);
