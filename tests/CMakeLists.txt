@@ -70,6 +70,7 @@ voom_test(cli voom_io voom_eval voom_map opencv_imgcodecs opencv_imgproc
   HEAVY ReadmeExamples.SyntheticExamplesRunAsDocumented
         RunEndToEnd.RealChunkIsRobustToFeatureCount
         RunEndToEnd.SecondRealChunkIsRobustToFeatureCount
+        RunEndToEnd.RollingShutterSyntheticNeedsTheShearsTranslation
         RunEndToEnd.RealSequencesWithObjectsTrackEveryFrame
         RevisitCoupling.ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarved
         RevisitCoupling.ObjectGuidedFusionInMappingCorrectsTheDriftOfTheRevisit)

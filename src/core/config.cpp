@@ -228,6 +228,9 @@ void SystemConfig::Check() const {
   if (!(tracking.shutter_rate_sigma >= 0 && tracking.shutter_rate_sigma <= 100)) {
     bad("Tracking.shutterRateSigma", "must be a rate in rad/s in [0, 100] (0 = the pose interval's rate)");
   }
+  if (tracking.shutter_translation != 0 && tracking.shutter_translation != 1) {
+    bad("Tracking.shutterTranslation", "must be 0 or 1");
+  }
   if (tracking.depth_time_compensation != 0 && tracking.depth_time_compensation != 1) {
     bad("Tracking.depthTimeCompensation", "must be 0 or 1");
   }

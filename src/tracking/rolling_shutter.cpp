@@ -6,10 +6,13 @@
 
 namespace voom {
 
-Eigen::Vector2d RollingShutter::ToMiddleRow(const PinholeCamera& pinhole, double row,
-                                            const Eigen::Vector2d& ideal) const {
+Eigen::Vector2d RollingShutter::ToMiddleRow(const PinholeCamera& pinhole, double row, const Eigen::Vector2d& ideal,
+                                            double depth) const {
   if (!(readout != 0) || !(height > 0)) return ideal;
-  const Eigen::Vector3d x = RotationOver(-RowTime(row), omega) * pinhole.Unproject(ideal, 1.0);
+  const double tau = RowTime(row);
+  const Eigen::Vector3d x = depth > 0 && !velocity.isZero(0)
+                                ? Eigen::Vector3d(RotationOver(-tau, omega) * (pinhole.Unproject(ideal, depth) - tau * velocity))
+                                : Eigen::Vector3d(RotationOver(-tau, omega) * pinhole.Unproject(ideal, 1.0));
   if (!(x.z() > 1e-9)) return ideal;
   return pinhole.ProjectUndistorted(x);
 }
@@ -20,7 +23,7 @@ Eigen::Quaterniond RollingShutter::RotationOver(double tau, const Eigen::Vector3
 
 RateEstimate EstimateRotationRate(const PinholeCamera& pinhole, double readout, double height,
                                   const std::vector<ShutterMatch>& matches, const Eigen::Vector3d& prior,
-                                  double prior_sigma) {
+                                  double prior_sigma, const Eigen::Vector3d& velocity) {
   RateEstimate estimate;
   estimate.omega = prior;
   if (!(readout > 0) || !(height > 0) || !(prior_sigma > 0) || matches.size() < 10) return estimate;
@@ -36,7 +39,8 @@ RateEstimate EstimateRotationRate(const PinholeCamera& pinhole, double readout, 
     used = 0;
     for (const ShutterMatch& m : matches) {
       const double tau = timing.RowTime(m.row);
-      const Eigen::Vector3d y = RollingShutter::RotationOver(tau, omega) * m.point_cam;
+      const Eigen::Vector3d rotated = RollingShutter::RotationOver(tau, omega) * m.point_cam;
+      const Eigen::Vector3d y = rotated + tau * velocity;
       if (!(y.z() > 1e-6)) continue;
       // Projected here rather than by PinholeCamera: the Jacobian needs the same 1 / z.
       const double inv_z = 1.0 / y.z();
@@ -45,11 +49,11 @@ RateEstimate EstimateRotationRate(const PinholeCamera& pinhole, double readout, 
       Eigen::Matrix<double, 2, 3> d_pixel_d_y;
       d_pixel_d_y << pinhole.fx * inv_z, 0, -pinhole.fx * y.x() * inv_z * inv_z,  //
           0, pinhole.fy * inv_z, -pinhole.fy * y.y() * inv_z * inv_z;
-      // A left increment d of the rotation moves y by d x y = -[y]_x d; d = tau * d_omega.
+      // A left increment d of the rotation moves y by d x rotated = -[rotated]_x d; d = tau * d_omega.
       Eigen::Matrix3d minus_y_cross;
-      minus_y_cross << 0, y.z(), -y.y(),  //
-          -y.z(), 0, y.x(),               //
-          y.y(), -y.x(), 0;
+      minus_y_cross << 0, rotated.z(), -rotated.y(),  //
+          -rotated.z(), 0, rotated.x(),               //
+          rotated.y(), -rotated.x(), 0;
       const Eigen::Matrix<double, 2, 3> jacobian = tau * d_pixel_d_y * minus_y_cross;
       const double chi2 = m.inv_sigma2 * r.squaredNorm();
       const double e = std::sqrt(chi2);

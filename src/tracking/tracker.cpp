@@ -176,25 +176,33 @@ double Tracker::CompensateDepthTime(Frame& frame, double depth_timestamp) {
 void Tracker::CompensateRollingShutter(Frame& frame) {
   if (!(config_.tracking.rolling_shutter_readout > 0) || !velocity_valid_ || !(velocity_interval_ > 0)) return;
   // The motion model's rotation rate stands for the frame's (constant velocity).
-  MoveToMiddleRow(frame, velocity_.Log().head<3>() / velocity_interval_);
+  MoveToMiddleRow(frame, ShutterRate(velocity_, velocity_interval_));
 }
 
-void Tracker::MoveToMiddleRow(Frame& frame, const Eigen::Vector3d& omega) const {
+Vector6d Tracker::ShutterRate(const Rigid3& cam_from_previous, double interval) const {
+  Vector6d rate = cam_from_previous.Log() / interval;
+  if (config_.tracking.shutter_translation == 0) rate.tail<3>().setZero();
+  return rate;
+}
+
+void Tracker::MoveToMiddleRow(Frame& frame, const Vector6d& rate) const {
   FrameFeatures& f = frame.features;
   if (frame.as_detected.empty()) {
     frame.as_detected.reserve(f.size());
     for (const cv::KeyPoint& k : f.keypoints_undistorted) frame.as_detected.push_back(k.pt);
   }
-  const RollingShutter shutter{omega, config_.tracking.rolling_shutter_readout, double(camera_.height)};
+  const RollingShutter shutter{rate.head<3>(), config_.tracking.rolling_shutter_readout, double(camera_.height),
+                               rate.tail<3>()};
   for (size_t i = 0; i < f.size(); ++i) {
     const cv::Point2f& d = frame.as_detected[i];
-    const Eigen::Vector2d q = shutter.ToMiddleRow(pinhole_, f.keypoints[i].pt.y, Eigen::Vector2d(d.x, d.y));
+    const Eigen::Vector2d q =
+        shutter.ToMiddleRow(pinhole_, f.keypoints[i].pt.y, Eigen::Vector2d(d.x, d.y), std::max(0.0f, f.depth[i]));
     cv::Point2f& p = f.keypoints_undistorted[i].pt;
     p = cv::Point2f(float(q.x()), float(q.y()));
     if (f.depth[i] > 0) f.u_right[i] = p.x - f.bf / f.depth[i];
   }
   f.grid = FeatureGrid(f.bounds, f.keypoints_undistorted);
-  frame.shutter_omega = omega;
+  frame.shutter_omega = rate.head<3>();
 }
 
 void Tracker::RefineRollingShutter(Frame& frame, bool after_local_map) {
@@ -211,12 +219,12 @@ void Tracker::RefineRollingShutter(Frame& frame, bool after_local_map) {
   // pose and again after the local map's (more matches, a better pose). Re-shear and re-solve
   // only when the keypoints at the image's top and bottom rows would move by more than half
   // a pixel.
-  const Eigen::Vector3d interval_omega =
-      (frame.cam_from_world * last_frame_.cam_from_world.Inverse()).Log().head<3>() / interval;
-  const Eigen::Vector3d omega = from_matches ? ShutterRateFromMatches(frame, interval_omega) : interval_omega;
-  const double edge_shift_px = 0.5 * readout * (omega - frame.shutter_omega).norm() * std::max(pinhole_.fx, pinhole_.fy);
+  Vector6d rate = ShutterRate(frame.cam_from_world * last_frame_.cam_from_world.Inverse(), interval);
+  if (from_matches) rate.head<3>() = ShutterRateFromMatches(frame, rate.head<3>(), rate.tail<3>());
+  const double edge_shift_px =
+      0.5 * readout * (rate.head<3>() - frame.shutter_omega).norm() * std::max(pinhole_.fx, pinhole_.fy);
   if (edge_shift_px < 0.5) return;
-  MoveToMiddleRow(frame, omega);
+  MoveToMiddleRow(frame, rate);
   // The pose is already close and its outliers are gone: one robust round and one plain
   // round, each warm-started, instead of ORB-SLAM2's four restarts.
   PoseOptimizerOptions refine = pose_options_;
@@ -228,7 +236,8 @@ void Tracker::RefineRollingShutter(Frame& frame, bool after_local_map) {
   if (!after_local_map) DiscardOutliers(frame);
 }
 
-Eigen::Vector3d Tracker::ShutterRateFromMatches(const Frame& frame, const Eigen::Vector3d& prior) const {
+Eigen::Vector3d Tracker::ShutterRateFromMatches(const Frame& frame, const Eigen::Vector3d& prior,
+                                                const Eigen::Vector3d& velocity) const {
   const FrameFeatures& f = frame.features;
   std::vector<ShutterMatch> matches;
   matches.reserve(frame.points.size());
@@ -244,7 +253,7 @@ Eigen::Vector3d Tracker::ShutterRateFromMatches(const Frame& frame, const Eigen:
     matches.push_back(m);
   }
   return EstimateRotationRate(pinhole_, config_.tracking.rolling_shutter_readout, double(camera_.height), matches,
-                              prior, config_.tracking.shutter_rate_sigma)
+                              prior, config_.tracking.shutter_rate_sigma, velocity)
       .omega;
 }
 
@@ -261,7 +270,7 @@ bool Tracker::CorrectInitialKeyframe(Frame& frame) {
   // pose from its own corrected keypoints.
   Frame initial_frame;
   initial_frame.features = std::move(initial->features);
-  MoveToMiddleRow(initial_frame, velocity_.Log().head<3>() / velocity_interval_);
+  MoveToMiddleRow(initial_frame, ShutterRate(velocity_, velocity_interval_));
   initial->features = std::move(initial_frame.features);
   const FrameFeatures& f = initial->features;
   const Rigid3 world_from_cam = initial->WorldFromCam();
@@ -271,7 +280,7 @@ bool Tracker::CorrectInitialKeyframe(Frame& frame) {
     p->position = world_from_cam * f.UnprojectKeypoint(i, pinhole_);
     p->UpdateNormalAndDepth();
   }
-  MoveToMiddleRow(frame, velocity_.Log().head<3>() / velocity_interval_);
+  MoveToMiddleRow(frame, ShutterRate(velocity_, velocity_interval_));
   matches_inliers_ = OptimizeFramePose(frame);
   velocity_ = frame.cam_from_world * last_frame_.cam_from_world.Inverse();
   return true;

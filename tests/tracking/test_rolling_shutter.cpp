@@ -29,16 +29,25 @@ Eigen::Matrix3d Exp(const Eigen::Vector3d& w) {
   return a < 1e-15 ? Eigen::Matrix3d::Identity() : Eigen::AngleAxisd(a, w / a).toRotationMatrix();
 }
 
-// Where a rolling-shutter camera rotating at `omega` (camera coordinates of a static point at
-// time t: Exp(t omega) x_0, t = 0 at the middle row) images the direction x_0: the row whose
-// exposure time puts the point on that very row (fixed point over the row).
+// Camera coordinates at time t (t = 0 at the middle row) of the static point with middle-row
+// coordinates x_0, for a camera rotating at `omega` and with translational rate `velocity`.
+Eigen::Vector3d AtTime(const Eigen::Vector3d& omega, const Eigen::Vector3d& velocity, double t,
+                       const Eigen::Vector3d& x0) {
+  return Exp(t * omega) * x0 + t * velocity;
+}
+
+// Where a rolling-shutter camera images the point x_0: the row whose exposure time puts the
+// point on that very row (fixed point over the row). `seen_cam`: the point in that row's camera.
 Eigen::Vector2d RollingShutterPixel(const PinholeCamera& camera, const Eigen::Vector3d& omega, double readout,
-                                    const Eigen::Vector3d& x0) {
+                                    const Eigen::Vector3d& x0, const Eigen::Vector3d& velocity = Eigen::Vector3d::Zero(),
+                                    Eigen::Vector3d* seen_cam = nullptr) {
   Eigen::Vector2d p = camera.ProjectUndistorted(x0);
+  Eigen::Vector3d x = x0;
   for (int i = 0; i < 50; ++i) {
-    const double t = (p.y() / camera.height - 0.5) * readout;
-    p = camera.ProjectUndistorted(Exp(t * omega) * x0);
+    x = AtTime(omega, velocity, (p.y() / camera.height - 0.5) * readout, x0);
+    p = camera.ProjectUndistorted(x);
   }
+  if (seen_cam) *seen_cam = x;
   return p;
 }
 
@@ -62,6 +71,30 @@ TEST(RollingShutter, MovesKeypointsToTheMiddleRowsView) {
   EXPECT_GT(max_shift, 3.0);  // the effect is several pixels at these rates
 }
 
+TEST(RollingShutter, TakesTheTranslationOverTheReadoutForKeypointsWithDepth) {
+  const PinholeCamera camera = Fr1Like();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0, camera.width - 1), v(0, camera.height - 1), w(-1.0, 1.0), z(0.6, 3.0);
+  double max_rotation_only_error = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const Eigen::Vector3d omega(w(rng), w(rng), 0.5 * w(rng));
+    const Eigen::Vector3d velocity(0.6 * w(rng), 0.6 * w(rng), 0.3 * w(rng));  // m/s, hand-held
+    const double readout = 0.02;
+    const Eigen::Vector3d x0 = camera.Unproject(Eigen::Vector2d(u(rng), v(rng)), z(rng));
+    Eigen::Vector3d seen_cam;
+    const Eigen::Vector2d seen = RollingShutterPixel(camera, omega, readout, x0, velocity, &seen_cam);
+    const Eigen::Vector2d global = camera.ProjectUndistorted(x0);
+    const RollingShutter shutter{omega, readout, double(camera.height), velocity};
+    // The depth image gives the point's depth in the row's own camera.
+    const Eigen::Vector2d corrected = shutter.ToMiddleRow(camera, seen.y(), seen, seen_cam.z());
+    EXPECT_LT((corrected - global).norm(), 1e-6) << "trial " << trial;
+    // Without depth only the rotation is taken out: off by the translation's share.
+    const Eigen::Vector2d rotation_only = shutter.ToMiddleRow(camera, seen.y(), seen);
+    max_rotation_only_error = std::max(max_rotation_only_error, (rotation_only - global).norm());
+  }
+  EXPECT_GT(max_rotation_only_error, 1.5);  // px: the translation's share at these speeds
+}
+
 TEST(RollingShutter, NoReadoutOrNoRotationChangesNothing) {
   const PinholeCamera camera = Fr1Like();
   const Eigen::Vector2d p(100.25, 400.5);
@@ -79,7 +112,8 @@ TEST(RollingShutter, NoReadoutOrNoRotationChangesNothing) {
 // detected where the rotating camera saw them, optionally with pixel noise and a fraction of
 // wrong matches (a random pixel).
 std::vector<ShutterMatch> ShearedMatches(const PinholeCamera& camera, const Eigen::Vector3d& omega, double readout,
-                                         int count, double noise_px, double outlier_fraction, unsigned seed) {
+                                         int count, double noise_px, double outlier_fraction, unsigned seed,
+                                         const Eigen::Vector3d& velocity = Eigen::Vector3d::Zero()) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(20, camera.width - 20), v(20, camera.height - 20), z(0.8, 3.0), unit(0, 1);
   std::normal_distribution<double> noise(0, noise_px);
@@ -87,7 +121,8 @@ std::vector<ShutterMatch> ShearedMatches(const PinholeCamera& camera, const Eige
   for (int i = 0; i < count; ++i) {
     ShutterMatch m;
     m.point_cam = camera.Unproject(Eigen::Vector2d(u(rng), v(rng)), z(rng));
-    m.detected = RollingShutterPixel(camera, omega, readout, m.point_cam) + Eigen::Vector2d(noise(rng), noise(rng));
+    m.detected =
+        RollingShutterPixel(camera, omega, readout, m.point_cam, velocity) + Eigen::Vector2d(noise(rng), noise(rng));
     if (unit(rng) < outlier_fraction) m.detected = Eigen::Vector2d(u(rng), v(rng));
     m.row = m.detected.y();
     matches.push_back(m);
@@ -116,6 +151,22 @@ TEST(RollingShutterRate, RecoversTheRateFromTheShearOfTheMatches) {
     EXPECT_LT((noisy.omega - truth).norm(), 0.15) << noisy.omega.transpose();
     EXPECT_GT(noisy.num_used, 140);
   }
+}
+
+TEST(RollingShutterRate, TheTranslationalRateIsTakenOutOfTheShear) {
+  // A camera translating fast past near points: the shear's translational share, if left in,
+  // reads as rotation (a sideways drift looks like a turn about the perpendicular axis).
+  const PinholeCamera camera = Fr1Like();
+  const double readout = 0.02;
+  const Eigen::Vector3d truth(0.3, -0.8, 0.2), velocity(0.8, -0.5, 0.2);
+  const std::vector<ShutterMatch> matches = ShearedMatches(camera, truth, readout, 200, 0, 0, 4, velocity);
+  const Eigen::Vector3d prior = truth + Eigen::Vector3d(0.5, 0.5, -0.5);
+  const RateEstimate with = EstimateRotationRate(camera, readout, camera.height, matches, prior, 100.0, velocity);
+  ASSERT_TRUE(with.ok);
+  EXPECT_LT((with.omega - truth).norm(), 2e-3) << with.omega.transpose();
+  const RateEstimate without = EstimateRotationRate(camera, readout, camera.height, matches, prior, 100.0);
+  ASSERT_TRUE(without.ok);
+  EXPECT_GT((without.omega - truth).norm(), 0.1) << without.omega.transpose();
 }
 
 TEST(RollingShutterRate, ThePriorDecidesWhatTheMatchesDoNotShow) {

@@ -61,17 +61,22 @@ struct TrackingOptions {
   // "Point core on real data"). 0 = the depth pixel under the keypoint (ORB-SLAM2).
   int depth_time_compensation = 0;
   // Tracking.rollingShutterReadout: time (s) from the colour image's first row to its last.
-  // Keypoints are moved to the middle row's time by the motion model's rotation (see
+  // Keypoints are moved to the middle row's time by the motion model's rotation and translation (see
   // tracking/rolling_shutter.h). The default is the Kinect v1 colour camera's (README, "Point
   // core on real data"); 0 = global shutter (ORB-SLAM2; voom synth writes its --readout, 0 by default).
   double rolling_shutter_readout = 0.02;
-  // Tracking.shutterRateSigma: the rotation rate behind the shear is solved from the frame's
-  // own matches (after the first pose and again after the local map's) with the pose
-  // interval's rate as a prior of this sigma, rad/s (tracking/rolling_shutter.h). On paper
-  // ~200 matches fix the rate to ~0.03 rad/s; on real data (blur, what the model leaves out)
-  // neither source is better than the other, and a prior of that same width weighs them
-  // alike (README, "Point core on real data"). 0 = the pose interval's rate itself.
-  double shutter_rate_sigma = 0.03;
+  // Tracking.shutterRateSigma: > 0 = the rotation rate behind the shear is solved from the
+  // frame's own matches (after the first pose and again after the local map's) with the pose
+  // interval's rate as a prior of this sigma, rad/s (tracking/rolling_shutter.h). 0 = the pose
+  // interval's rate itself. With rotation only in the shear, 0.03 lowered the real medians by
+  // 7-17%: the matches' rate absorbed the translation's share. With the translation modelled
+  // (Tracking.shutterTranslation) 0 has the same medians and lower worst runs on every real
+  // chunk, and no extra pose solve (README, "Point core on real data").
+  double shutter_rate_sigma = 0;
+  // Tracking.shutterTranslation: 1 = the shear also takes the camera's translation over the
+  // readout (the motion model's translational rate, for keypoints with depth); 0 = rotation
+  // only (tracking/rolling_shutter.h).
+  int shutter_translation = 1;
 
   template <class V> void Visit(V&& v) {
     v("Tracking.matchThHigh", match_threshold_high, false);
@@ -89,6 +94,7 @@ struct TrackingOptions {
     v("Tracking.depthTimeCompensation", depth_time_compensation, false);
     v("Tracking.rollingShutterReadout", rolling_shutter_readout, false);
     v("Tracking.shutterRateSigma", shutter_rate_sigma, false);
+    v("Tracking.shutterTranslation", shutter_translation, false);
   }
 };
 

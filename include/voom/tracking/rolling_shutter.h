@@ -7,8 +7,13 @@
 // at t_mid under the motion model's angular velocity omega (x_{t+d} = Exp(d omega) x_t for a
 // static point's camera coordinates):
 //   p_mid = pi(Exp(-(t(y) - t_mid) omega) K^-1 p).
-// The translation over the readout is not modelled (it needs the point's depth and is small
-// against the rotation for a hand-held camera).
+// With the keypoint's depth z, the translation over the readout is modelled too:
+//   x_mid = Exp(-tau omega) (z K^-1 p - tau velocity),  tau = t(y) - t_mid,
+// where `velocity` is the motion model's translational rate (that of the camera-from-world
+// translation, so a static point's camera coordinates drift by `velocity` per second; it is
+// minus the camera's own velocity when the camera does not turn). At 0.4 m/s and 1 m depth
+// this moves the edge rows by ~2 px, as much as 0.4 rad/s of rotation. Keypoints without
+// depth get the rotation only.
 
 #include <vector>
 
@@ -24,10 +29,13 @@ struct RollingShutter {
   Eigen::Vector3d omega = Eigen::Vector3d::Zero();  // rad/s, camera frame
   double readout = 0;                               // s, first row to last row
   double height = 0;                                // image rows
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // m/s, translational rate (see above)
 
   // The ideal (undistorted) pixel `ideal` of a keypoint detected on raw image row `row`,
-  // moved to the middle row's time. `pinhole` is the undistorted camera.
-  Eigen::Vector2d ToMiddleRow(const PinholeCamera& pinhole, double row, const Eigen::Vector2d& ideal) const;
+  // moved to the middle row's time. `pinhole` is the undistorted camera; `depth` the
+  // keypoint's (m, 0 = none: rotation only).
+  Eigen::Vector2d ToMiddleRow(const PinholeCamera& pinhole, double row, const Eigen::Vector2d& ideal,
+                              double depth = 0) const;
 
   // Exposure time of raw image row `row` relative to the middle row's: (row / height - 1/2) * readout.
   double RowTime(double row) const { return (row / height - 0.5) * readout; }
@@ -52,15 +60,15 @@ struct RateEstimate {
 };
 
 // The rotation rate that the shear of the frame's own matches shows. A point's camera
-// coordinates at row time tau = (row / height - 1/2) * readout are Exp(tau omega) x (x: the
-// middle row's), so the rate minimises
-//   sum_i rho(w_i |detected_i - pi(Exp(tau_i omega) x_i)|^2) + |omega - prior|^2 / prior_sigma^2
+// coordinates at row time tau = (row / height - 1/2) * readout are Exp(tau omega) x + tau v
+// (x: the middle row's; v: the translational rate `velocity`, held fixed), so the rate minimises
+//   sum_i rho(w_i |detected_i - pi(Exp(tau_i omega) x_i + tau_i v)|^2) + |omega - prior|^2 / prior_sigma^2
 // (rho: Huber at the 2-DoF chi2 5.991, as the pose optimiser). Gauss-Newton from the prior.
 // The rows' times average to about zero, so the rate is nearly independent of the middle row's
 // pose and can be solved with the pose held fixed. The prior (the motion model's rate) keeps the
 // components the matches do not show (few rows, a narrow band of keypoints) where they were.
 RateEstimate EstimateRotationRate(const PinholeCamera& pinhole, double readout, double height,
                                   const std::vector<ShutterMatch>& matches, const Eigen::Vector3d& prior,
-                                  double prior_sigma);
+                                  double prior_sigma, const Eigen::Vector3d& velocity = Eigen::Vector3d::Zero());
 
 }  // namespace voom

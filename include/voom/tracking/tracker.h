@@ -141,13 +141,18 @@ class Tracker {
   void CreateNewKeyframe(Frame& frame);
   // Creates map points in `keyframe` from its closest depth keypoints (RGB-D).
   void CreatePointsFromDepth(Keyframe* keyframe, Frame& frame, bool initial);
-  // Rolling shutter: keypoints moved to the middle row's time under rotation rate omega,
-  // and the rate re-estimated from the frame's first pose and, with
-  // Tracking.shutterRateSigma, from its local-map pose (see tracker.cpp).
-  void MoveToMiddleRow(Frame& frame, const Eigen::Vector3d& omega) const;
+  // Rolling shutter: keypoints moved to the middle row's time under `rate` (rotation rad/s,
+  // then translation m/s, camera frame), and the rate re-estimated from the frame's first
+  // pose and, with Tracking.shutterRateSigma, from its local-map pose (see tracker.cpp).
+  void MoveToMiddleRow(Frame& frame, const Vector6d& rate) const;
+  // The shear's rate of a camera motion `cam_from_previous` over `interval` seconds; the
+  // translation is zero without Tracking.shutterTranslation.
+  Vector6d ShutterRate(const Rigid3& cam_from_previous, double interval) const;
   void RefineRollingShutter(Frame& frame, bool after_local_map);
-  // The rate the shear of the frame's inlier matches shows, with `prior` as its prior.
-  Eigen::Vector3d ShutterRateFromMatches(const Frame& frame, const Eigen::Vector3d& prior) const;
+  // The rotation rate the shear of the frame's inlier matches shows, with `prior` as its
+  // prior and the translational rate `velocity` held fixed.
+  Eigen::Vector3d ShutterRateFromMatches(const Frame& frame, const Eigen::Vector3d& prior,
+                                         const Eigen::Vector3d& velocity) const;
   // Once, at the first velocity: the first keyframe's shear removed (see tracker.cpp).
   bool CorrectInitialKeyframe(Frame& frame);
   bool IsInFrustum(MapPoint* point, const Frame& frame, float min_view_cos) const;
