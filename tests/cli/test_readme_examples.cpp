@@ -367,6 +367,14 @@ std::vector<Example> SyntheticExamples() {
          EXPECT_LT(starved, 0.5 * plain) << "t = 22 s: gradient energy " << starved << " against " << plain;
        }},
 
+      {"voom synth --out /tmp/rsh --preset revisit --readout 0.02", kShortSynth,
+       [](const Workspace& ws, const test::CommandResult&) {
+         ExpectSequence(ws.Path("tmp/rsh"), 48, "revisit", 1);
+         // The camera file tells the tracker the readout it was rendered with.
+         EXPECT_NE(ReadText(ws.Path("tmp/rsh/camera.yaml")).find("Tracking.rollingShutterReadout: 0.02\n"),
+                   std::string::npos);
+       }},
+
       // --- voom run (the full easy run: the README's figures)
       {"voom run --sequence /tmp/synth --out out/synth --sequential", "",
        [](const Workspace& ws, const test::CommandResult&) {
