@@ -212,11 +212,11 @@ void Tracker::RefineRollingShutter(Frame& frame, bool after_local_map) {
   if (!(readout > 0) || !last_frame_.has_pose || !(interval > 0) || (after_local_map && !from_matches)) return;
   // The motion model's rate is the previous interval's; while the camera speeds up or slows
   // down the frame's own pose gives a better one (the rate half an interval ago instead of
-  // one and a half). Better still is the rate the shear of the frame's own matches shows
-  // (Tracking.shutterRateSigma > 0), with that interval's rate as its prior: the interval's
-  // rate is only as good as the two poses, and a pose that traded rotation against
-  // translation under a wrong shear gives a rate that confirms it. Solved after the first
-  // pose and again after the local map's (more matches, a better pose). Re-shear and re-solve
+  // one and a half). Optionally (Tracking.shutterRateSigma > 0) the rate the shear of the
+  // frame's own matches shows, with that interval's rate as its prior, solved after the first
+  // pose and again after the local map's: it paid while the shear had no translation (a pose
+  // that traded rotation against translation under a wrong shear gives an interval rate that
+  // confirms it), not since (README, "Point core on real data"). Re-shear and re-solve
   // only when the keypoints at the image's top and bottom rows would move by more than half
   // a pixel.
   Vector6d rate = ShutterRate(frame.cam_from_world * last_frame_.cam_from_world.Inverse(), interval);
