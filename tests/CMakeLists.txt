@@ -115,3 +115,10 @@ if(VOOM_STATIC_CHECK_PYTHON)
   add_test(NAME static.EveryConfigKeyIsRead
     COMMAND ${VOOM_STATIC_CHECK_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/static/check_config_keys.py ${PROJECT_SOURCE_DIR})
 endif()
+# The sanitizer stage of .ci/run: its classifier of LeakSanitizer's tracer crash against real
+# reports, and its ctest wrapper (rerun once after that crash, fail on anything else) on a
+# toy ctest project.
+add_test(NAME static.LsanTracerCrashIsTheOnlyReportRerun
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/static/check_lsan_tracer_crash.sh ${PROJECT_SOURCE_DIR})
+add_test(NAME static.SanitizerStageRerunsOnlyATracerCrash
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/static/check_asan_ctest_rerun.sh ${PROJECT_SOURCE_DIR})
