@@ -10,9 +10,12 @@ Eigen::Vector2d RollingShutter::ToMiddleRow(const PinholeCamera& pinhole, double
                                             double depth) const {
   if (!(readout != 0) || !(height > 0)) return ideal;
   const double tau = RowTime(row);
-  const Eigen::Vector3d x = depth > 0 && !velocity.isZero(0)
-                                ? Eigen::Vector3d(RotationOver(-tau, omega) * (pinhole.Unproject(ideal, depth) - tau * velocity))
-                                : Eigen::Vector3d(RotationOver(-tau, omega) * pinhole.Unproject(ideal, 1.0));
+  // With depth the keypoint's point at its row's time is known, and the camera's translation over
+  // tau is taken out of it; without depth (or translation) only the ray's direction is.
+  const Eigen::Vector3d ray = depth > 0 && !velocity.isZero(0)
+                                  ? Eigen::Vector3d(pinhole.Unproject(ideal, depth) - tau * velocity)
+                                  : Eigen::Vector3d(pinhole.Unproject(ideal, 1.0));
+  const Eigen::Vector3d x = RotationOver(-tau, omega) * ray;
   if (!(x.z() > 1e-9)) return ideal;
   return pinhole.ProjectUndistorted(x);
 }

@@ -288,7 +288,7 @@ TEST(BadInputCorpus, EveryCaseIsAClearErrorWithNothingWritten) {
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_EQ(r.output.find("internal error"), std::string::npos);
     EXPECT_NE(r.output.find("error"), std::string::npos) << "no error message";
-    if (!c.expected.empty()) EXPECT_NE(r.output.find(c.expected), std::string::npos) << "message names " << c.expected;
+    if (!c.expected.empty()) { EXPECT_NE(r.output.find(c.expected), std::string::npos) << "message names " << c.expected; }
     // Nothing written: no output folder with products (a pre-existing folder stays empty).
     if (fs::is_directory(out)) {
       for (const auto& entry : fs::directory_iterator(out)) ADD_FAILURE() << "left behind: " << entry.path();

@@ -81,7 +81,7 @@ TEST(ExportRealData, AllProductsOnEveryFrameOfFr1Rpy) {
                 r.cpu_seconds, r.summary.c_str());
   }
   std::printf("[ figures ] total      %6.2f s\n", total);
-  if (test::TimingAssertsEnabled()) EXPECT_LT(total, 60.0);
+  if (test::TimingAssertsEnabled()) { EXPECT_LT(total, 60.0); }
   if (what) return;
 
   // Outputs are non-empty and lie in the room around the trajectory (an office: a few

@@ -38,7 +38,7 @@ void ExpectLinksConsistent(const Map& map, const std::vector<MapPoint*>& every_p
   std::set<int64_t> objects;
   for (const auto& [object, ids] : from_points) objects.insert(object);
   for (MapPoint* p : every_point) {
-    if (p->bad) EXPECT_EQ(p->object_id(), -1) << "culled point " << p->id << " still attached";
+    if (p->bad) { EXPECT_EQ(p->object_id(), -1) << "culled point " << p->id << " still attached"; }
   }
   for (int64_t object = 0; object < 12; ++object) {
     std::set<int64_t> indexed;

@@ -478,7 +478,7 @@ TEST(LocalBa, TimingTypicalWindow) {
               result.cpu_ms, result.time_ms, result.num_iterations, result.initial_rmse_px, result.final_rmse_px);
   const std::set<int> reported(result.outlier_observations.begin(), result.outlier_observations.end());
   EXPECT_LT(result.final_rmse_px, 1.02 * TruthRmse(window, reported));
-  if (test::TimingAssertsEnabled()) EXPECT_LT(result.cpu_ms, 1000.0);  // generous: shared machine; read the printed figure
+  if (test::TimingAssertsEnabled()) { EXPECT_LT(result.cpu_ms, 1000.0); }  // generous: shared machine; read the printed figure
 }
 
 }  // namespace

@@ -213,7 +213,7 @@ TEST(SynthRevisit, TextureLossScheduleIsInPhaseC) {
   // The loss begins once the desk objects are back in view.
   for (uint64_t seed : {1u, 4u, 5u})
     for (const View& view : Views(seed, 6))
-      if (RevisitTextureLoss(view.seconds) > 0) EXPECT_GE(view.objects, 8) << seed << " " << view.seconds;
+      if (RevisitTextureLoss(view.seconds) > 0) { EXPECT_GE(view.objects, 8) << seed << " " << view.seconds; }
 }
 
 // Gradient energy (squared Sobel of the grey image) over the pixels of `mask`, per pixel.

@@ -705,7 +705,7 @@ TEST(PoseOptimizer, Timing) {
     std::printf("[pose] %d observations: cpu median %.3f ms, p90 %.3f ms; wall median %.3f ms\n", count,
                 cpu_median, Percentile(cpu_times, 0.9), Percentile(times, 0.5));
     // Generous bound: the machine is shared; the figure above is what to read.
-    if (test::TimingAssertsEnabled()) EXPECT_LT(cpu_median, 10.0);
+    if (test::TimingAssertsEnabled()) { EXPECT_LT(cpu_median, 10.0); }
   }
 }
 

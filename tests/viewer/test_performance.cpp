@@ -73,7 +73,7 @@ TEST(RenderPerformance, LargeMapEndToEnd) {
   EXPECT_EQ(image.cols, 1280);
   EXPECT_EQ(image.rows, 960);
   // 2 s on an idle machine; allow for a loaded CI box but catch order-of-magnitude slips.
-  if (test::TimingAssertsEnabled()) EXPECT_LT(seconds, 8.0);
+  if (test::TimingAssertsEnabled()) { EXPECT_LT(seconds, 8.0); }
 }
 
 }  // namespace
