@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "random.h"
+#include "voom/core/camera.h"
 #include "voom/core/error.h"
 
 namespace voom::synth {
@@ -190,7 +191,7 @@ std::vector<Rigid3> RowPoses(Preset preset, uint64_t seed, double seconds, doubl
   std::vector<Rigid3> poses;
   poses.reserve(height > 0 ? height : 0);
   for (int y = 0; y < height; ++y)
-    poses.push_back(CameraPose(preset, seed, seconds + (double(y) / height - 0.5) * readout));
+    poses.push_back(CameraPose(preset, seed, seconds + RowExposureOffset(y, height, readout)));
   return poses;
 }
 

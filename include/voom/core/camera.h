@@ -50,4 +50,10 @@ struct PinholeCamera {
   void Check(const std::string& source = "camera") const;
 };
 
+// Rolling shutter: the exposure time of image row `row` (pixel coordinate, 0 = top) relative to
+// the middle row's, for a sensor that reads its `height` rows top to bottom in `readout`
+// seconds. The tracker's shear (tracking/rolling_shutter.h) and the synthetic renderer's row
+// poses (synth/camera_path.h) both use it, so row height / 2 is the frame's own time.
+inline double RowExposureOffset(double row, double height, double readout) { return (row / height - 0.5) * readout; }
+
 }  // namespace voom

@@ -48,8 +48,8 @@ double RevisitTextureLoss(double seconds);
 std::vector<Rigid3> CameraPath(Preset preset, uint64_t seed, int frames, double fps);
 
 // Rolling shutter: the poses of the `height` image rows of the frame whose middle row is
-// exposed at `seconds`. Row y is exposed at seconds + (y / height - 1/2) * readout, the
-// tracker's RollingShutter::RowTime, so row height / 2 has the frame's pose.
+// exposed at `seconds`. Row y is exposed at seconds + RowExposureOffset(y, height, readout)
+// (core/camera.h, the tracker's shear uses it too), so row height / 2 has the frame's pose.
 std::vector<Rigid3> RowPoses(Preset preset, uint64_t seed, double seconds, double readout, int height);
 
 }  // namespace voom::synth

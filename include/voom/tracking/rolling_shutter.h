@@ -38,7 +38,7 @@ struct RollingShutter {
                               double depth = 0) const;
 
   // Exposure time of raw image row `row` relative to the middle row's: (row / height - 1/2) * readout.
-  double RowTime(double row) const { return (row / height - 0.5) * readout; }
+  double RowTime(double row) const { return RowExposureOffset(row, height, readout); }
   // The rotation Exp(tau omega) that takes a static point's camera coordinates from the
   // middle row's time to tau later.
   static Eigen::Quaterniond RotationOver(double tau, const Eigen::Vector3d& omega);
