@@ -4,11 +4,12 @@
 # over seeds (median, min-max of the per-seed ATE RMSE). Not part of the tests.
 #
 #   bench/synth_revisit.sh [--seeds 1,2,3,4,5] [--modes points,odometry,mapping,A,full]
-#                          [--frames N] [--kinds plain,starved] [--with-real] [--out DIR]
+#                          [--frames N] [--kinds plain,starved] [--readout S] [--with-real] [--out DIR]
 #                          [--perturb K=V1,V2,...] [--table-only] [-- voom run args]
 #
 # Sequences go to OUT/seq/revisit_sN and OUT/seq/revisit_starved_sN (kept when present, so
-# a second call only reruns the bench); the runs to OUT/runs (real_table.sh's layout, one
+# a second call only reruns the bench; with --readout S, rolling-shutter sequences (voom synth
+# --readout S, named ..._roS) that exercise the shear code with the objects); the runs to OUT/runs (real_table.sh's layout, one
 # run per sequence and mode, or one per value of --perturb, e.g.
 # ORBextractor.nFeatures=900,950,1000,1050,1100,1150: single runs are chaotic). --with-real adds the real sequences of
 # $VOOM_DATA_DIR (otherwise they are skipped). Prints and writes OUT/revisit_table.md:
@@ -22,6 +23,7 @@ SEEDS="1,2,3,4,5"
 MODES="points,odometry,mapping,A,full"
 KINDS="plain,starved"
 FRAMES=""
+READOUT=""
 WITH_REAL=0
 TABLE_ONLY=0
 OUT=""
@@ -33,11 +35,12 @@ while [[ $# -gt 0 ]]; do
     --modes) MODES="$2"; shift 2 ;;
     --kinds) KINDS="$2"; shift 2 ;;
     --frames) FRAMES="$2"; shift 2 ;;
+    --readout) READOUT="$2"; shift 2 ;;
     --with-real) WITH_REAL=1; shift ;;
     --table-only) TABLE_ONLY=1; shift ;;
     --out) OUT="$2"; shift 2 ;;
     --perturb) PERTURB="$2"; shift 2 ;;
-    -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --) shift; EXTRA=("$@"); break ;;
     *) echo "synth_revisit: unknown option $1" >&2; exit 2 ;;
   esac
@@ -56,6 +59,10 @@ if [[ $TABLE_ONLY -eq 0 ]]; then
         starved) name="revisit_starved_s$seed"; flags=(--texture-loss) ;;
         *) echo "synth_revisit: unknown kind $kind (plain, starved)" >&2; exit 2 ;;
       esac
+      if [[ -n "$READOUT" ]]; then
+        name="${name}_ro$READOUT"
+        flags+=(--readout "$READOUT")
+      fi
       dir="$OUT/seq/$name"
       if [[ ! -f "$dir/associations.txt" ]]; then
         frames=()
@@ -127,8 +134,8 @@ label = {"points": "points only", "odometry": "O", "mapping": "M", "A": "A", "fu
          "default": "default"}
 groups = {}
 for r in rows:
-    m = re.match(r"(revisit(?:_starved)?)_s(\d+)$", r["sequence"])
-    kind = m.group(1) if m else r["sequence"]
+    m = re.match(r"(revisit(?:_starved)?)_s(\d+)(_ro[0-9.]+)?$", r["sequence"])
+    kind = m.group(1) + (m.group(3) or "") if m else r["sequence"]
     groups.setdefault(kind, {}).setdefault(r["mode"], []).append(r)
 lines = []
 for kind in sorted(groups):
