@@ -27,15 +27,15 @@ set_aside_tracer_crashes() {
       mv "$f" "$crash_dir/$(basename "$f").$(date +%s%N)"
       crashes=$((crashes + 1))
     fi
-  done < <(find "$logs" -type f 2>/dev/null | sort)
+  done < <(reports_left)
   echo "$crashes"
 }
-no_reports_left() { [ -z "$(find "$logs" -type f 2>/dev/null)" ]; }
+reports_left() { find "$logs" -type f 2>/dev/null | sort; }
 
 status=0
 (cd "$build_dir" && ctest --output-on-failure -j"$jobs" "$@") || status=$?
 crashes=$(set_aside_tracer_crashes)
-if [ "$crashes" -gt 0 ] && [ "$status" -ne 0 ] && no_reports_left; then
+if [ "$crashes" -gt 0 ] && [ "$status" -ne 0 ] && [ -z "$(reports_left)" ]; then
   failed_list="$build_dir/Testing/Temporary/LastTestsFailed.log"
   n_failed=0
   [ -f "$failed_list" ] && n_failed=$(grep -c . "$failed_list")
@@ -50,7 +50,7 @@ if [ "$crashes" -gt 0 ] && [ "$status" -ne 0 ] && no_reports_left; then
   fi
 fi
 
-reports=$(find "$logs" -type f 2>/dev/null | sort)
+reports=$(reports_left)
 if [ -n "$reports" ]; then
   echo "ci: sanitizer reports:"
   for f in $reports; do echo "=== $f"; cat "$f"; done

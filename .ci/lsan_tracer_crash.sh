@@ -8,8 +8,8 @@
 # prints a fatal error and aborts before any leak check, so the process exits with 134
 # having found nothing. It is a known fault of the sanitizer runtime, not of the program
 # (google/sanitizers#1353, seen about once in several hundred process exits elsewhere); CI
-# met it once in `voom render` after its output had been written. .ci/run reruns a failed
-# test once when this is all its reports say.
+# met it once in `voom render` after its output had been written. .ci/asan_ctest.sh (the
+# sanitizer stage of .ci/run) reruns a failed test once when this is all its reports say.
 set -euo pipefail
 report="$1"
 [ -s "$report" ] || exit 1
