@@ -4,12 +4,12 @@
 # else; exit 1 for any other content (a leak, an ASan or UBSan error, anything extra).
 #
 # The crash: at exit LeakSanitizer stops the process's threads from a tracer thread to scan
-# their stacks; now and then that tracer itself takes a SIGSEGV ("Tracer caught signal 11"),
+# their stacks; sometimes that tracer itself takes a SIGSEGV ("Tracer caught signal 11"),
 # prints a fatal error and aborts before any leak check, so the process exits with 134
 # having found nothing. It is a known fault of the sanitizer runtime, not of the program
-# (google/sanitizers#1353, seen about once in several hundred process exits elsewhere); CI
-# met it once in `voom render` after its output had been written. .ci/asan_ctest.sh (the
-# sanitizer stage of .ci/run) reruns a failed test once when this is all its reports say.
+# (google/sanitizers#1353); on CI's machine it happens in every run of one test's
+# `voom render` child, after its output has been written. .ci/asan_ctest.sh (the sanitizer
+# stage of .ci/run) reruns a failed test when this is all its reports say.
 set -euo pipefail
 report="$1"
 [ -s "$report" ] || exit 1
