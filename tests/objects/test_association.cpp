@@ -22,15 +22,7 @@
 namespace voom {
 namespace {
 
-PinholeCamera Camera() {
-  PinholeCamera c;
-  c.fx = c.fy = 525;
-  c.cx = 319.5;
-  c.cy = 239.5;
-  c.width = 640;
-  c.height = 480;
-  return c;
-}
+PinholeCamera Camera() { return test::Vga525Camera(); }
 
 Detection MakeRaw(double x1, double y1, double x2, double y2, int category = 41, double score = 0.8) {
   Detection d;

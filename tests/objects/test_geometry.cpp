@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
+#include "support/test_support.h"
 #include "voom/objects/ellipse.h"
 #include "voom/objects/ellipsoid.h"
 #include "voom/objects/wasserstein.h"
@@ -31,20 +32,7 @@ PinholeCamera TestCamera() {
   return c;
 }
 
-PinholeCamera DistortedCamera() {
-  PinholeCamera c = TestCamera();
-  // TUM fr1 calibration.
-  c.fx = 517.306408;
-  c.fy = 516.469215;
-  c.cx = 318.643040;
-  c.cy = 255.313989;
-  c.k1 = 0.262383;
-  c.k2 = -0.953104;
-  c.p1 = -0.005358;
-  c.p2 = 0.002628;
-  c.k3 = 1.163314;
-  return c;
-}
+PinholeCamera DistortedCamera() { return test::Fr1Camera(); }
 
 Ellipse RandomEllipse(std::mt19937& rng) {
   std::uniform_real_distribution<double> pos(50, 550), ax(2, 120), ang(-3, 3);

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
+#include "support/test_support.h"
 #include "voom/io/object_file.h"
 #include "voom/objects/object_map.h"
 #include "voom/objects/refinement.h"
@@ -16,15 +17,7 @@
 namespace voom {
 namespace {
 
-PinholeCamera Camera() {
-  PinholeCamera c;
-  c.fx = c.fy = 525;
-  c.cx = 319.5;
-  c.cy = 239.5;
-  c.width = 640;
-  c.height = 480;
-  return c;
-}
+PinholeCamera Camera() { return test::Vga525Camera(); }
 
 // Camera at `eye` looking at `target`, world z up (image y down).
 Rigid3 LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {

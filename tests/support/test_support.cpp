@@ -101,6 +101,16 @@ bool TimingAssertsEnabled() {
   return v != nullptr && std::string(v) == "1";
 }
 
+PinholeCamera Vga525Camera() {
+  PinholeCamera c;
+  c.fx = c.fy = 525;
+  c.cx = 319.5;
+  c.cy = 239.5;
+  c.width = 640;
+  c.height = 480;
+  return c;
+}
+
 PinholeCamera Fr1Camera() {
   PinholeCamera c;
   c.fx = 517.306408;

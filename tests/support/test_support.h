@@ -11,6 +11,9 @@ namespace voom::test {
 
 // TUM RGB-D freiburg1 (as in the shared camera.yaml and config/tum1.yaml).
 PinholeCamera Fr1Camera();
+// 640 x 480, f = 525 px, principal point at the image centre (TUM's default intrinsics), no
+// distortion.
+PinholeCamera Vga525Camera();
 
 // VOOM_DATA_DIR, else ../shared/data beside the repository; empty when absent.
 std::string DataDir();
