@@ -9,8 +9,9 @@
 # why it is the runtime's fault). Such reports are set aside in REPORT_DIR.tracer-crashes;
 # if nothing else was reported and no more tests failed than there were crashes, the failed
 # tests run once more and that rerun decides. If they fail again only through the crash, the
-# leak check cannot be done in them on this machine: a last run with AddressSanitizer and
-# UBSan but without LeakSanitizer (detect_leaks=0) decides, and the log names them. Any other
+# leak check cannot be done in them on this machine: after a diagnostic run with LeakSanitizer's
+# thread log (it decides nothing), a last run with AddressSanitizer and UBSan but without
+# LeakSanitizer (detect_leaks=0) decides, and the log names them. Any other
 # report, or more failures than crashes, fails as before.
 set -uo pipefail
 build_dir="$1"; logs="$2"; jobs="$3"; shift 3
@@ -43,6 +44,27 @@ failed_only_by_tracer_crashes() {
   [ "$n_failed" -ge 1 ] && [ "$n_failed" -le "$1" ]
 }
 failed_list="$build_dir/Testing/Temporary/LastTestsFailed.log"
+
+# For whoever looks into the crash: the failed tests once more with LeakSanitizer's thread
+# log (the ranges it logs last before the tracer dies narrow down which one it was scanning),
+# into REPORT_DIR.tracer-crashes/diagnostics; each crash report's tail is printed. This run
+# decides nothing, and the failed-test list is kept for the run after it.
+print_tracer_diagnostics() {
+  local diag="$crash_dir/diagnostics" saved f
+  mkdir -p "$diag"
+  saved=$(cat "$failed_list")
+  (cd "$build_dir" && ASAN_OPTIONS="${ASAN_OPTIONS:-}:log_path=$diag/asan" \
+    UBSAN_OPTIONS="${UBSAN_OPTIONS:-}:log_path=$diag/ubsan" \
+    LSAN_OPTIONS="${LSAN_OPTIONS:-}:verbosity=1:log_threads=1" \
+    ctest "$@" --rerun-failed > "$diag/ctest.log" 2>&1) || true
+  printf '%s\n' "$saved" > "$failed_list"
+  echo "ci: LeakSanitizer diagnostics (each crash report's last lines but ASan's (un)poisoning log; all in $diag):"
+  while IFS= read -r f; do
+    grep -q 'Tracer caught signal' "$f" || continue
+    echo "=== $f"
+    grep -v -E '==[0-9]+==(un)?poisoning: ' "$f" | tail -n 16
+  done < <(find "$diag" -type f -name 'asan.*' | sort)
+}
 failed_names() { cut -d: -f2 "$failed_list" | paste -sd' '; }
 
 status=0
@@ -60,6 +82,7 @@ if failed_only_by_tracer_crashes "$crashes" "$status"; then
     names=$(failed_names)
     echo "ci: the tracer crashed again: LeakSanitizer cannot check $names on this machine;" \
       "running them once more with ASan and UBSan but without the leak check (detect_leaks=0)"
+    print_tracer_diagnostics "$@"
     status=0
     (cd "$build_dir" && ASAN_OPTIONS="${ASAN_OPTIONS:-}:detect_leaks=0" \
       ctest --output-on-failure "$@" --rerun-failed) || status=$?

@@ -18,6 +18,8 @@ mkdir -p "$work/src"
 cat > "$work/src/play.sh" <<'PLAY'
 #!/usr/bin/env bash
 kind="$1"; marker="$STATE/$kind.ran"; first=1; [ -e "$marker" ] && first=0; touch "$marker"
+# Reports go where ASAN_OPTIONS's last log_path says, as the runtime's would.
+LOGS=$(dirname "$(printf '%s\n' "$ASAN_OPTIONS" | tr ':' '\n' | sed -n 's/^log_path=//p' | tail -n 1)")
 case "$kind" in
   crash_once) [ "$first" = 1 ] && { cp "$CRASH" "$LOGS/asan.$$"; exit 134; }; exit 0 ;;
   crash_always) cp "$CRASH" "$LOGS/asan.$$"; exit 134 ;;
@@ -49,12 +51,12 @@ failures=0
 expect() {
   local logs="$work/logs_$1"
   rm -rf "$logs" "$logs.tracer-crashes" "$work/state_$1"; mkdir -p "$logs" "$work/state_$1"
-  ASAN_OPTIONS="halt_on_error=1" STATE="$work/state_$1" LOGS="$logs" CRASH="$crash_report" LEAK="$leak_report" \
+  ASAN_OPTIONS="halt_on_error=1:log_path=$logs/asan" STATE="$work/state_$1" CRASH="$crash_report" LEAK="$leak_report" \
     OVERFLOW="$overflow_report" \
     bash "$root/.ci/asan_ctest.sh" "$work/build" "$logs" 2 -R "$4" > "$work/out_$1" 2>&1
   local got=$? set_aside failed=0
   [ "$got" -ne 0 ] && failed=1
-  set_aside=$(find "$logs.tracer-crashes" -type f 2>/dev/null | wc -l)
+  set_aside=$(find "$logs.tracer-crashes" -maxdepth 1 -type f 2>/dev/null | wc -l)
   if [ "$failed" -ne "$2" ] || [ "$set_aside" -ne "$3" ]; then
     echo "FAIL: $1: exit $got (expected $([ "$2" = 0 ] && echo 0 || echo non-zero)), $set_aside set aside (expected $3)"; cat "$work/out_$1"
     failures=$((failures + 1))
@@ -71,4 +73,11 @@ expect crash_with_a_real_leak_fails     $fail 1 '^(crash_once|leak)$'
 expect more_failures_than_crashes_fail  $fail 1 '^(crash_once|fail_always)$'
 expect crash_in_a_passing_child_passes  $ok   1 '^(crash_in_child|pass)$'
 expect all_passing_passes               $ok   0 '^pass$'
+# The run before the unchecked one logged the crash again, elsewhere, and printed it.
+out="$work/out_crash_whenever_leak_checked_passes_unchecked"
+if ! grep -q '^ci: LeakSanitizer diagnostics' "$out" || ! grep -q '^Tracer caught signal 11' "$out" ||
+   [ -z "$(find "$work/logs_crash_whenever_leak_checked_passes_unchecked.tracer-crashes/diagnostics" -name 'asan.*')" ]; then
+  echo "FAIL: the thread-log run's crash report is not printed from .tracer-crashes/diagnostics"; cat "$out"
+  failures=$((failures + 1))
+fi
 [ "$failures" -eq 0 ] && echo "ok: 10 cases" || exit 1
