@@ -34,6 +34,7 @@ set_aside_tracer_crashes() {
   echo "$crashes"
 }
 reports_left() { find "$logs" -type f 2>/dev/null | sort; }
+failed_list="$build_dir/Testing/Temporary/LastTestsFailed.log"
 
 # True when the last run failed only through tracer crashes: $1 crashes set aside, the run's
 # status $2, no other report left, and 1..$1 failed tests.
@@ -43,7 +44,6 @@ failed_only_by_tracer_crashes() {
   [ -f "$failed_list" ] && n_failed=$(grep -c . "$failed_list")
   [ "$n_failed" -ge 1 ] && [ "$n_failed" -le "$1" ]
 }
-failed_list="$build_dir/Testing/Temporary/LastTestsFailed.log"
 
 # For whoever looks into the crash: the failed tests once more with LeakSanitizer's thread
 # log (the ranges it logs last before the tracer dies narrow down which one it was scanning),
