@@ -133,6 +133,8 @@ struct MapPointInfo {
 
 struct RunStats {
   size_t frames = 0, tracked = 0, lost = 0, relocalised = 0;
+  // Frames whose motion-model search was weak and that were tracked by descriptor matching instead.
+  size_t descriptor_recoveries = 0;
   size_t keyframes = 0, map_points = 0, objects = 0;
   // Object-guided matches (coarse-to-fine odometry): made, frames with any, median per
   // tracked frame, survivors of the first pose optimisation and their median age in keyframes.

@@ -72,6 +72,7 @@ void WriteStats(const std::string& path, const RunStats& stats, double wall_seco
                       {"tracked_frames", stats.tracked},
                       {"lost_frames", stats.lost},
                       {"relocalised", stats.relocalised},
+                      {"descriptor_recoveries", stats.descriptor_recoveries},
                       {"keyframes", stats.keyframes},
                       {"map_points", stats.map_points},
                       {"objects", stats.objects},

@@ -231,6 +231,9 @@ void SystemConfig::Check() const {
   if (tracking.shutter_translation != 0 && tracking.shutter_translation != 1) {
     bad("Tracking.shutterTranslation", "must be 0 or 1");
   }
+  if (tracking.descriptor_fallback != 0 && tracking.descriptor_fallback != 1) {
+    bad("Tracking.descriptorFallback", "must be 0 or 1");
+  }
   if (tracking.depth_time_compensation != 0 && tracking.depth_time_compensation != 1) {
     bad("Tracking.depthTimeCompensation", "must be 0 or 1");
   }

@@ -392,6 +392,7 @@ RunStats System::Stats() const {
     s.map_points = impl_->map.NumPoints();
   }
   s.relocalised = impl_->tracker.num_relocalisations();
+  s.descriptor_recoveries = impl_->tracker.num_descriptor_recoveries();
   const GuidedMatchStats& guided = impl_->tracker.guided_stats();
   auto median = [](std::vector<double> v) {
     if (v.empty()) return 0.0;

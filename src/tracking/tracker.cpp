@@ -88,6 +88,12 @@ TrackState Tracker::Track(double timestamp, const cv::Mat& color, const cv::Mat&
     if (state_ == TrackState::kOk) {
       if (velocity_valid_ && frame.id > last_relocalisation_frame_id_ + 2) {
         ok = TrackWithMotionModel(frame);
+        // A turn the constant-velocity prediction misses (a sudden pan, motion blur, a low frame
+        // rate) leaves few matches in the projection windows, fewer than a tracked frame needs:
+        // then the last frame's points are also matched by descriptor alone.
+        if (config_.tracking.descriptor_fallback == 1 && (!ok || frame.NumMatches() < config_.tracking.min_tracked_points)) {
+          ok = TrackLastFrameByDescriptor(frame, ok);
+        }
         if (!ok) ok = TrackReferenceKeyframe(frame);
       } else {
         ok = TrackReferenceKeyframe(frame);
@@ -441,6 +447,58 @@ bool Tracker::TrackWithMotionModel(Frame& frame) {
   if (frame.NumMatches() < kMinFrameToFrameMatches) return false;
   OptimizeFramePose(frame);
   return DiscardOutliers(frame) >= kMinPoseMatches;
+}
+
+Tracker::MatchState Tracker::SaveMatchState(const Frame& frame) const {
+  return {frame.cam_from_world, frame.has_pose,  frame.points,   frame.outliers,
+          frame.guided,         frame.object_drift, object_matches_, object_points_};
+}
+
+void Tracker::RestoreMatchState(Frame& frame, MatchState state) {
+  frame.cam_from_world = state.cam_from_world;
+  frame.has_pose = state.has_pose;
+  frame.points = std::move(state.points);
+  frame.outliers = std::move(state.outliers);
+  frame.guided = std::move(state.guided);
+  frame.object_drift = state.object_drift;
+  object_matches_ = std::move(state.object_matches);
+  object_points_ = std::move(state.object_points);
+}
+
+bool Tracker::TrackLastFrameByDescriptor(Frame& frame, bool motion_model_ok) {
+  const int motion_model_inliers = motion_model_ok ? frame.NumMatches() : -1;
+  MatchState motion_model = SaveMatchState(frame);
+  // The last frame's tracked points, matched to every keypoint by descriptor (no window), from
+  // the motion model's pose: the pose optimisation then takes a rotation it predicted a few
+  // degrees wrong.
+  frame.cam_from_world = velocity_ * last_frame_.cam_from_world;
+  frame.has_pose = true;
+  frame.ResetMatches();
+  const Frame& last = last_frame_;
+  std::vector<bool> train_mask(last.features.size(), false);
+  for (size_t i = 0; i < last.points.size(); ++i) {
+    train_mask[i] = last.points[i] && !last.outliers[i] && !last.points[i]->bad;
+  }
+  DescriptorSearchOptions options;
+  options.max_distance = config_.tracking.match_threshold_low;
+  options.ratio = 0.7f;  // as the reference keyframe's search
+  const auto matches = SearchByDescriptor(frame.features, last.features, options, nullptr, &train_mask);
+  for (size_t i = 0; i < matches.size(); ++i) {
+    if (matches[i] >= 0) frame.points[i] = last.points[size_t(matches[i])];
+  }
+  AddObjectGuidedMatches(frame);
+  bool ok = false;
+  if (frame.NumMatches() >= kMinFrameToFrameMatches) {
+    OptimizeFramePose(frame);
+    ok = DiscardOutliers(frame) >= kMinPoseMatches;
+  }
+  // The frame keeps whichever of the two tracks more points.
+  if (ok && frame.NumMatches() > motion_model_inliers) {
+    ++num_descriptor_recoveries_;
+    return true;
+  }
+  RestoreMatchState(frame, std::move(motion_model));
+  return motion_model_ok;
 }
 
 bool Tracker::TrackReferenceKeyframe(Frame& frame) {

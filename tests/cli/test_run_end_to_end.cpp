@@ -5,6 +5,7 @@
 #include <fstream>
 #include <map>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -224,6 +225,50 @@ TEST(RunEndToEnd, SecondRealChunkIsRobustToFeatureCount) {
   // Measured 0.0064 / 0.0064 / 0.0068 m (0.0079 / 0.0079 / 0.0079 with rotation only in the
   // shear); ORB-SLAM2 0.0206-0.0216 m.
   CheckFeatureCountPerturbation("tum_fr1_rpy_150_400", 250, 0.009, 1.35);
+}
+
+// Every third frame of a real sequence (10 Hz), written as a sequence of its own: at the fast
+// pans of fr1_rpy (up to 2 rad/s) the camera turns by up to ~11 degrees between frames and the
+// turn rate doubles from one interval to the next, so the constant-velocity prediction misses
+// by more than the projection windows. There the last frame's points are also matched by
+// descriptor alone (Tracking.descriptorFallback). Measured 0.0104 m with it (the bench's ten
+// perturbations of this sequence: 0.0098-0.0111 m) and 0.046 m without it (0.010-0.071 m):
+// without it a pan's weak frame became a keyframe 5-10 cm off and the map carried the error on.
+TEST(RunEndToEnd, RealChunkAtATenthOfTheFrameRateStillTracksTheFastPans) {
+  VOOM_REQUIRE_DATA("tum_fr1_rpy_0_400");
+  const fs::path source = test::DataPath("tum_fr1_rpy_0_400");
+  const std::string seq = TempDir("every_third_frame");
+  std::ifstream in(source / "associations.txt");
+  std::ofstream out(fs::path(seq) / "associations.txt");
+  const auto absolute = [&](const std::string& path) { return (source / path).lexically_normal().string(); };
+  size_t n = 0, kept = 0;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    if (n++ % 3 != 1) continue;
+    std::istringstream fields(line);
+    std::string rgb_time, rgb, depth_time, depth;
+    fields >> rgb_time >> rgb >> depth_time >> depth;
+    out << rgb_time << ' ' << absolute(rgb) << ' ' << depth_time << ' ' << absolute(depth) << '\n';
+    ++kept;
+  }
+  out.close();
+  ASSERT_EQ(kept, 133u);
+  fs::copy_file(source / "camera.yaml", fs::path(seq) / "camera.yaml");
+  fs::copy_file(source / "groundtruth.txt", fs::path(seq) / "groundtruth.txt");
+  const std::string points = "--detections none";
+  const std::string run_out = TempDir("every_third_frame_run");
+  const auto run = RunVoom("run --sequence " + seq + " --out " + run_out + " " + points);
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const auto stats = ReadJson(run_out + "/stats.json");
+  EXPECT_EQ(stats["lost_frames"], 0);
+  EXPECT_GT(stats["descriptor_recoveries"].get<int>(), 0);  // measured 21
+  const double with_fallback =
+      Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + run_out + "/trajectory.txt --no-rpe")["ate"]["rmse"]
+          .get<double>();
+  EXPECT_LT(with_fallback, 0.016);
+  const double motion_model_only =
+      RealRunAte(seq, kept, points + " --set Tracking.descriptorFallback=0", "every_third_frame_no_fallback");
+  EXPECT_LT(with_fallback, 0.5 * motion_model_only);
 }
 
 // A rolling-shutter synthetic sequence (voom synth --readout: every row rendered from the

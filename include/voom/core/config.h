@@ -77,6 +77,12 @@ struct TrackingOptions {
   // readout (the motion model's translational rate, for keypoints with depth); 0 = rotation
   // only (tracking/rolling_shutter.h).
   int shutter_translation = 1;
+  // Tracking.descriptorFallback: 1 = when the motion model's projection search leaves fewer
+  // inliers than Tracking.minTracked (a turn the constant-velocity prediction misses: a sudden
+  // pan, a low frame rate), the last frame's points are also matched by descriptor alone, without
+  // a window, and the frame keeps whichever search tracks more points; 0 = the motion model's
+  // result, the reference keyframe only if it fails (ORB-SLAM2). README, "Point core on real data".
+  int descriptor_fallback = 1;
 
   template <class V> void Visit(V&& v) {
     v("Tracking.matchThHigh", match_threshold_high, false);
@@ -95,6 +101,7 @@ struct TrackingOptions {
     v("Tracking.rollingShutterReadout", rolling_shutter_readout, false);
     v("Tracking.shutterRateSigma", shutter_rate_sigma, false);
     v("Tracking.shutterTranslation", shutter_translation, false);
+    v("Tracking.descriptorFallback", descriptor_fallback, false);
   }
 };
 

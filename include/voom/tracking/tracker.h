@@ -89,6 +89,8 @@ class Tracker {
   std::vector<FrameData> TrackedFrames() const;
 
   size_t num_relocalisations() const { return num_relocalisations_; }
+  // Frames tracked by descriptor matching after a weak motion-model search (TrackLastFrameByDescriptor).
+  size_t num_descriptor_recoveries() const { return num_descriptor_recoveries_; }
   const GuidedMatchStats& guided_stats() const { return guided_stats_; }
 
  private:
@@ -101,6 +103,22 @@ class Tracker {
   bool Initialise(Frame& frame);
   bool TrackWithMotionModel(Frame& frame);
   bool TrackReferenceKeyframe(Frame& frame);
+  // After a weak motion-model search (`motion_model_ok` = it succeeded): matches the last
+  // frame's points by descriptor alone and keeps that result if it tracks more points, else
+  // restores the motion model's. Returns whether the frame is tracked.
+  bool TrackLastFrameByDescriptor(Frame& frame, bool motion_model_ok);
+  // A frame's matches and pose with the tracker's per-frame object matches, to try two searches.
+  struct MatchState {
+    Rigid3 cam_from_world;
+    bool has_pose = false;
+    std::vector<MapPoint*> points;
+    std::vector<bool> outliers, guided;
+    bool object_drift = false;
+    std::vector<std::pair<int, MapPoint*>> object_matches;
+    std::vector<MapPoint*> object_points;
+  };
+  MatchState SaveMatchState(const Frame& frame) const;
+  void RestoreMatchState(Frame& frame, MatchState state);
   bool Relocalise(Frame& frame);
   bool TrackLocalMap(Frame& frame);
   void AddObjectGuidedMatches(Frame& frame);
@@ -187,6 +205,7 @@ class Tracker {
   int matches_inliers_ = 0;
   bool just_relocalised_ = false;
   size_t num_relocalisations_ = 0;
+  size_t num_descriptor_recoveries_ = 0;
   GuidedMatchStats guided_stats_;
   std::vector<Keyframe*> local_keyframes_;
   std::vector<MapPoint*> local_points_;
