@@ -20,6 +20,10 @@
 #                      default; repeat for several keys (the runs add up). Default:
 #                      ORBextractor.nFeatures=900,950,1000,1050,1100,1150. "--perturb none": one
 #                      run per sequence and mode with the camera file as it is.
+#   --subsample LIST   also run every sequence at a lower frame rate: for each N of the comma-
+#                      separated LIST and each phase p < N, the sequence of every Nth frame from
+#                      frame p (OUT/sequences/NAME_everyN_fromP, paths into the original; its
+#                      ground truth and detections). Sudden turns are N times larger per frame.
 #   --jobs N           parallel jobs (default: number of cores). Runs are deterministic (lockstep
 #                      threads), so ATE does not depend on N; the timings do (shared cores).
 #   --parallel ARGS    extra GNU parallel arguments (e.g. "--sshlogin 4/host1,4/host2").
@@ -35,6 +39,7 @@ JOBS="$(nproc)"
 PARALLEL_ARGS=""
 OUT=""
 JOBS_ONLY=0
+SUBSAMPLE=""
 TABLE_ONLY=0
 SEQS=()
 EXTRA=()
@@ -43,6 +48,7 @@ while [[ $# -gt 0 ]]; do
     --modes) MODES="$2"; shift 2 ;;
     --perturb) PERTURB+=("$2"); shift 2 ;;
     --jobs) JOBS="$2"; shift 2 ;;
+    --subsample) SUBSAMPLE="$2"; shift 2 ;;
     --parallel) PARALLEL_ARGS="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
     --jobs-only) JOBS_ONLY=1; shift ;;
@@ -132,6 +138,28 @@ if [[ -d "$DATA" ]]; then
   done
 fi
 [[ ${#SEQS[@]} -gt 0 ]] || { echo "real_table: no sequences (none in $DATA, none given)" >&2; exit 1; }
+if [[ -n "$SUBSAMPLE" ]]; then
+  IFS=',' read -r -a STEPS <<<"$SUBSAMPLE"
+  ORIGINALS=("${SEQS[@]}")
+  for seq in "${ORIGINALS[@]}"; do
+    seq="$(cd "$seq" && pwd -P)"
+    for step in "${STEPS[@]}"; do
+      [[ "$step" =~ ^[1-9][0-9]*$ && "$step" -ge 2 ]] || { echo "real_table: --subsample takes steps >= 2, not '$step'" >&2; exit 2; }
+      for ((phase = 0; phase < step; phase++)); do
+        sub="$OUT/sequences/$(basename "$seq")_every${step}_from${phase}"
+        mkdir -p "$sub"
+        cp "$seq/camera.yaml" "$seq/groundtruth.txt" "$sub/"
+        [[ -f "$seq/detections.json" ]] && ln -sf "$seq/detections.json" "$sub/detections.json"
+        awk -v step="$step" -v phase="$phase" -v dir="$seq" '
+          /^#/ || NF < 4 { next }
+          { if (n++ % step != phase) next
+            rgb = ($2 ~ /^\//) ? $2 : dir "/" $2; depth = ($4 ~ /^\//) ? $4 : dir "/" $4
+            print $1, rgb, $3, depth }' "$seq/associations.txt" >"$sub/associations.txt"
+        SEQS+=("$sub")
+      done
+    done
+  done
+fi
 
 mode_args() {
   case "$1" in

@@ -624,10 +624,11 @@ std::vector<Example> RealExamples() {
        }},
       {"voom eval --groundtruth DIR/groundtruth.txt --estimate out/rpy/trajectory.txt", "",
        [](const Workspace&, const test::CommandResult& r) {
-         // README: default mode 0.0179 m median, 0.0140-0.0203 over the perturbations; the
-         // same margin for another CPU as the end-to-end tests.
+         // README: default mode 0.0101 m median, 0.0091-0.0121 over the 10-run perturbation set
+         // (this run 0.0099); the same margin for another CPU as the end-to-end tests. Far below
+         // that, the evaluation would not be of this run.
          const double rmse = Figure(r.output, R"(absolute_translational_error.rmse\s+([0-9.]+) m)");
-         EXPECT_GT(rmse, 0.010);
+         EXPECT_GT(rmse, 0.005);
          EXPECT_LT(rmse, 0.025);
          EXPECT_EQ(Figure(r.output, R"(compared_pose_pairs (\d+) pairs)"), 150);
        }},

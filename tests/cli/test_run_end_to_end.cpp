@@ -209,10 +209,11 @@ double CheckFeatureCountPerturbation(const std::string& name, size_t frames, dou
 
 TEST(RunEndToEnd, RealChunkIsRobustToFeatureCount) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_0_150");
-  // Measured 0.0112 / 0.0109 / 0.0117 m.
+  // Measured 0.0088 / 0.0102 / 0.0112 m (0.0112 / 0.0109 / 0.0117 before the descriptor search
+  // after a weak motion-model search, Tracking.descriptorFallback).
   const double median = CheckFeatureCountPerturbation("tum_fr1_rpy_0_150", 150, 0.018, 1.4);
   // The shear with the camera's translation over the readout (Tracking.shutterTranslation)
-  // against rotation only: 0.0143 / 0.0141 / 0.0133 m for the same three runs, and worse in
+  // against rotation only: 0.0136 / 0.0133 / 0.0139 m for the same three runs, and worse in
   // all ten of the bench's perturbations on all three real chunks (README, "Point core on real
   // data").
   const double rotation_only_median = CheckFeatureCountPerturbation("tum_fr1_rpy_0_150", 150, 0.021, 1.4,
@@ -222,7 +223,7 @@ TEST(RunEndToEnd, RealChunkIsRobustToFeatureCount) {
 
 TEST(RunEndToEnd, SecondRealChunkIsRobustToFeatureCount) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_150_400");
-  // Measured 0.0064 / 0.0064 / 0.0068 m (0.0079 / 0.0079 / 0.0079 with rotation only in the
+  // Measured 0.0064 / 0.0065 / 0.0070 m (0.0079 / 0.0079 / 0.0079 with rotation only in the
   // shear); ORB-SLAM2 0.0206-0.0216 m.
   CheckFeatureCountPerturbation("tum_fr1_rpy_150_400", 250, 0.009, 1.35);
 }
