@@ -434,8 +434,10 @@ int Tracker::AssignProjectionMatches(Frame& frame, const std::vector<ProjectionC
   return n;
 }
 
-bool Tracker::TrackWithMotionModel(Frame& frame) {
-  frame.cam_from_world = velocity_ * last_frame_.cam_from_world;
+bool Tracker::TrackWithMotionModel(Frame& frame) { return TrackLastFrameFrom(frame, velocity_ * last_frame_.cam_from_world); }
+
+bool Tracker::TrackLastFrameFrom(Frame& frame, const Rigid3& predicted) {
+  frame.cam_from_world = predicted;
   frame.has_pose = true;
   frame.ResetMatches();
   int matches = SearchLastFrameByProjection(frame, kFrameToFrameRadius);
@@ -492,6 +494,14 @@ bool Tracker::TrackLastFrameByDescriptor(Frame& frame, bool motion_model_ok) {
     OptimizeFramePose(frame);
     ok = DiscardOutliers(frame) >= kMinPoseMatches;
   }
+  const int descriptor_inliers = ok ? frame.NumMatches() : -1;
+  // The descriptor matches only predict the pose: the projection search is redone from it, so
+  // the two attempts are counted by the same search. Taken by their own count, a few wrong
+  // window-free matches that agree on a wrong pose won against a weak but right motion model
+  // (every third frame: poses 8 cm off).
+  if (ok) ok = TrackLastFrameFrom(frame, frame.cam_from_world);
+  spdlog::debug("frame {}: motion model {} inliers, descriptor search {}, projection search from its pose {}", frame.id,
+                motion_model_inliers, descriptor_inliers, ok ? frame.NumMatches() : -1);
   // The frame keeps whichever of the two tracks more points.
   if (ok && frame.NumMatches() > motion_model_inliers) {
     ++num_descriptor_recoveries_;

@@ -209,11 +209,11 @@ double CheckFeatureCountPerturbation(const std::string& name, size_t frames, dou
 
 TEST(RunEndToEnd, RealChunkIsRobustToFeatureCount) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_0_150");
-  // Measured 0.0088 / 0.0102 / 0.0112 m (0.0112 / 0.0109 / 0.0117 before the descriptor search
+  // Measured 0.0094 / 0.0100 / 0.0109 m (0.0112 / 0.0109 / 0.0117 before the descriptor search
   // after a weak motion-model search, Tracking.descriptorFallback).
   const double median = CheckFeatureCountPerturbation("tum_fr1_rpy_0_150", 150, 0.018, 1.4);
   // The shear with the camera's translation over the readout (Tracking.shutterTranslation)
-  // against rotation only: 0.0136 / 0.0133 / 0.0139 m for the same three runs, and worse in
+  // against rotation only: 0.0134 / 0.0133 / 0.0145 m for the same three runs, and worse in
   // all ten of the bench's perturbations on all three real chunks (README, "Point core on real
   // data").
   const double rotation_only_median = CheckFeatureCountPerturbation("tum_fr1_rpy_0_150", 150, 0.021, 1.4,
@@ -223,7 +223,7 @@ TEST(RunEndToEnd, RealChunkIsRobustToFeatureCount) {
 
 TEST(RunEndToEnd, SecondRealChunkIsRobustToFeatureCount) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_150_400");
-  // Measured 0.0064 / 0.0065 / 0.0070 m (0.0079 / 0.0079 / 0.0079 with rotation only in the
+  // Measured 0.0064 / 0.0064 / 0.0069 m (0.0079 / 0.0079 / 0.0079 with rotation only in the
   // shear); ORB-SLAM2 0.0206-0.0216 m.
   CheckFeatureCountPerturbation("tum_fr1_rpy_150_400", 250, 0.009, 1.35);
 }
@@ -232,9 +232,10 @@ TEST(RunEndToEnd, SecondRealChunkIsRobustToFeatureCount) {
 // pans of fr1_rpy (up to 2 rad/s) the camera turns by up to ~11 degrees between frames and the
 // turn rate doubles from one interval to the next, so the constant-velocity prediction misses
 // by more than the projection windows. There the last frame's points are also matched by
-// descriptor alone (Tracking.descriptorFallback). Measured 0.0104 m with it (the bench's ten
-// perturbations of this sequence: 0.0098-0.0111 m) and 0.046 m without it (0.010-0.071 m):
-// without it a pan's weak frame became a keyframe 5-10 cm off and the map carried the error on.
+// descriptor alone and the projection search is redone from their pose
+// (Tracking.descriptorFallback). Measured 0.0123 m with it and 0.046 m without it (the bench's
+// seven perturbations of this sequence: 0.010-0.071 m without): without it a pan's weak frame
+// became a keyframe 5-10 cm off and the map carried the error on.
 TEST(RunEndToEnd, RealChunkAtATenthOfTheFrameRateStillTracksTheFastPans) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_0_400");
   const fs::path source = test::DataPath("tum_fr1_rpy_0_400");
@@ -262,7 +263,7 @@ TEST(RunEndToEnd, RealChunkAtATenthOfTheFrameRateStillTracksTheFastPans) {
   ASSERT_EQ(run.exit_code, 0) << run.output;
   const auto stats = ReadJson(run_out + "/stats.json");
   EXPECT_EQ(stats["lost_frames"], 0);
-  EXPECT_GT(stats["descriptor_recoveries"].get<int>(), 0);  // measured 21
+  EXPECT_GT(stats["descriptor_recoveries"].get<int>(), 0);  // measured 23
   const double with_fallback =
       Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + run_out + "/trajectory.txt --no-rpe")["ate"]["rmse"]
           .get<double>();

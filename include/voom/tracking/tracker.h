@@ -102,6 +102,8 @@ class Tracker {
   void CompensateRollingShutter(Frame& frame);
   bool Initialise(Frame& frame);
   bool TrackWithMotionModel(Frame& frame);
+  // The frame-to-frame projection search of the last frame's points from `predicted`, then the pose.
+  bool TrackLastFrameFrom(Frame& frame, const Rigid3& predicted);
   bool TrackReferenceKeyframe(Frame& frame);
   // After a weak motion-model search (`motion_model_ok` = it succeeded): matches the last
   // frame's points by descriptor alone and keeps that result if it tracks more points, else
