@@ -624,8 +624,8 @@ std::vector<Example> RealExamples() {
        }},
       {"voom eval --groundtruth DIR/groundtruth.txt --estimate out/rpy/trajectory.txt", "",
        [](const Workspace&, const test::CommandResult& r) {
-         // README: default mode 0.0101 m median, 0.0091-0.0121 over the 10-run perturbation set
-         // (this run 0.0099); the same margin for another CPU as the end-to-end tests. Far below
+         // README: default mode 0.0101 m median, 0.0091-0.0118 over the 10-run perturbation set
+         // (this run 0.0101); the same margin for another CPU as the end-to-end tests. Far below
          // that, the evaluation would not be of this run.
          const double rmse = Figure(r.output, R"(absolute_translational_error.rmse\s+([0-9.]+) m)");
          EXPECT_GT(rmse, 0.005);
