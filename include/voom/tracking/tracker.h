@@ -106,8 +106,9 @@ class Tracker {
   bool TrackLastFrameFrom(Frame& frame, const Rigid3& predicted);
   bool TrackReferenceKeyframe(Frame& frame);
   // After a weak motion-model search (`motion_model_ok` = it succeeded): matches the last
-  // frame's points by descriptor alone and keeps that result if it tracks more points, else
-  // restores the motion model's. Returns whether the frame is tracked.
+  // frame's points by descriptor alone, takes the pose they give as a new prediction for the
+  // projection search and keeps that search if it tracks more points than the motion model's,
+  // else restores the motion model's. Returns whether the frame is tracked.
   bool TrackLastFrameByDescriptor(Frame& frame, bool motion_model_ok);
   // A frame's matches and pose with the tracker's per-frame object matches, to try two searches.
   struct MatchState {
