@@ -22,6 +22,7 @@ constexpr float kFrameToFrameRadius = 7.0f;  // ORB-SLAM2 th for stereo/RGB-D
 constexpr float kLocalMapRadius = 3.0f;      // th for RGB-D local map search
 constexpr int kMinFrameToFrameMatches = 20;
 constexpr int kMinPoseMatches = 10;
+constexpr float kDescriptorRatio = 0.7f;     // window-free descriptor searches (ORB-SLAM2 reference keyframe)
 constexpr int kMaxObjectLocalKeyframes = 10;
 // Object-guided matches needed to tell drift (as many as mapping's fusion needs to fuse).
 constexpr int kMinDriftEvidence = 15;  // as many as one keyframe's best covisibles
@@ -434,7 +435,22 @@ int Tracker::AssignProjectionMatches(Frame& frame, const std::vector<ProjectionC
   return n;
 }
 
-bool Tracker::TrackWithMotionModel(Frame& frame) { return TrackLastFrameFrom(frame, velocity_ * last_frame_.cam_from_world); }
+Rigid3 Tracker::MotionModelPrediction() const { return velocity_ * last_frame_.cam_from_world; }
+
+bool Tracker::TrackWithMotionModel(Frame& frame) { return TrackLastFrameFrom(frame, MotionModelPrediction()); }
+
+std::vector<int> Tracker::MatchMapPointsByDescriptor(const Frame& frame, const FrameFeatures& source,
+                                                     const std::vector<MapPoint*>& source_points,
+                                                     const std::vector<bool>* source_outliers, float ratio) const {
+  std::vector<bool> train_mask(source.size(), false);
+  for (size_t i = 0; i < source_points.size(); ++i) {
+    train_mask[i] = source_points[i] && !source_points[i]->bad && !(source_outliers && (*source_outliers)[i]);
+  }
+  DescriptorSearchOptions options;
+  options.max_distance = config_.tracking.match_threshold_low;
+  options.ratio = ratio;
+  return SearchByDescriptor(frame.features, source, options, nullptr, &train_mask);
+}
 
 bool Tracker::TrackLastFrameFrom(Frame& frame, const Rigid3& predicted) {
   frame.cam_from_world = predicted;
@@ -473,18 +489,11 @@ bool Tracker::TrackLastFrameByDescriptor(Frame& frame, bool motion_model_ok) {
   // The last frame's tracked points, matched to every keypoint by descriptor (no window), from
   // the motion model's pose: the pose optimisation then takes a rotation it predicted a few
   // degrees wrong.
-  frame.cam_from_world = velocity_ * last_frame_.cam_from_world;
+  frame.cam_from_world = MotionModelPrediction();
   frame.has_pose = true;
   frame.ResetMatches();
   const Frame& last = last_frame_;
-  std::vector<bool> train_mask(last.features.size(), false);
-  for (size_t i = 0; i < last.points.size(); ++i) {
-    train_mask[i] = last.points[i] && !last.outliers[i] && !last.points[i]->bad;
-  }
-  DescriptorSearchOptions options;
-  options.max_distance = config_.tracking.match_threshold_low;
-  options.ratio = 0.7f;  // as the reference keyframe's search
-  const auto matches = SearchByDescriptor(frame.features, last.features, options, nullptr, &train_mask);
+  const auto matches = MatchMapPointsByDescriptor(frame, last.features, last.points, &last.outliers, kDescriptorRatio);
   for (size_t i = 0; i < matches.size(); ++i) {
     if (matches[i] >= 0) frame.points[i] = last.points[size_t(matches[i])];
   }
@@ -514,19 +523,10 @@ bool Tracker::TrackLastFrameByDescriptor(Frame& frame, bool motion_model_ok) {
 bool Tracker::TrackReferenceKeyframe(Frame& frame) {
   Keyframe* reference = reference_keyframe_;
   frame.ResetMatches();
-  std::vector<bool> train_mask(reference->features.size(), false);
-  for (size_t i = 0; i < reference->points.size(); ++i) {
-    train_mask[i] = reference->points[i] && !reference->points[i]->bad;
-  }
-  DescriptorSearchOptions options;
-  options.max_distance = config_.tracking.match_threshold_low;
-  options.ratio = 0.7f;
-  const auto matches = SearchByDescriptor(frame.features, reference->features, options, nullptr, &train_mask);
-  int n = 0;
+  const auto matches =
+      MatchMapPointsByDescriptor(frame, reference->features, reference->points, nullptr, kDescriptorRatio);
   for (size_t i = 0; i < matches.size(); ++i) {
-    if (matches[i] < 0) continue;
-    frame.points[i] = reference->points[size_t(matches[i])];
-    ++n;
+    if (matches[i] >= 0) frame.points[i] = reference->points[size_t(matches[i])];
   }
   frame.cam_from_world = last_frame_.has_pose ? last_frame_.cam_from_world : reference->cam_from_world;
   frame.has_pose = true;
@@ -936,14 +936,8 @@ bool Tracker::Relocalise(Frame& frame) {
   std::reverse(keyframes.begin(), keyframes.end());
   if (keyframes.size() > 60) keyframes.resize(60);
   const cv::Mat K = (cv::Mat_<double>(3, 3) << pinhole_.fx, 0, pinhole_.cx, 0, pinhole_.fy, pinhole_.cy, 0, 0, 1);
-  DescriptorSearchOptions options;
-  options.max_distance = config_.tracking.match_threshold_low;
-  options.ratio = 0.75f;
   for (Keyframe* keyframe : keyframes) {
-    std::vector<bool> train_mask(keyframe->features.size(), false);
-    for (size_t i = 0; i < keyframe->points.size(); ++i)
-      train_mask[i] = keyframe->points[i] && !keyframe->points[i]->bad;
-    const auto matches = SearchByDescriptor(frame.features, keyframe->features, options, nullptr, &train_mask);
+    const auto matches = MatchMapPointsByDescriptor(frame, keyframe->features, keyframe->points, nullptr, 0.75f);
     std::vector<cv::Point3f> object_points;
     std::vector<cv::Point2f> image_points;
     std::vector<size_t> keypoint_of;

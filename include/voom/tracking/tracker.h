@@ -101,7 +101,15 @@ class Tracker {
   // model's rotation (needs a motion model; the first frames and those after a loss keep theirs).
   void CompensateRollingShutter(Frame& frame);
   bool Initialise(Frame& frame);
+  // The constant-velocity prediction of this frame's pose from the last frame's.
+  Rigid3 MotionModelPrediction() const;
   bool TrackWithMotionModel(Frame& frame);
+  // Window-free descriptor matches (ratio test, rotation check) from the frame's keypoints to
+  // `source`'s good map points (`source_outliers`: also skipped when given): per frame keypoint,
+  // the matched source keypoint or -1.
+  std::vector<int> MatchMapPointsByDescriptor(const Frame& frame, const FrameFeatures& source,
+                                              const std::vector<MapPoint*>& source_points,
+                                              const std::vector<bool>* source_outliers, float ratio) const;
   // The frame-to-frame projection search of the last frame's points from `predicted`, then the pose.
   bool TrackLastFrameFrom(Frame& frame, const Rigid3& predicted);
   bool TrackReferenceKeyframe(Frame& frame);
