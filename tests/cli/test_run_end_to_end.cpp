@@ -1,6 +1,7 @@
 // End-to-end tests of `voom run` through the binary: accuracy on synthetic and real
 // sequences, the output contract, determinism and bad input.
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -271,6 +272,62 @@ TEST(RunEndToEnd, RealChunkAtATenthOfTheFrameRateStillTracksTheFastPans) {
   const double motion_model_only =
       RealRunAte(seq, kept, points + " --set Tracking.descriptorFallback=0", "every_third_frame_no_fallback");
   EXPECT_LT(with_fallback, 0.5 * motion_model_only);
+}
+
+// Tracking loss and relocalisation on real data: half a second of black frames (lens covered)
+// in the middle of tum_fr1_rpy_0_150. Those frames are lost and left out of the trajectory; the
+// first real frame after them is relocalised against the map (not a new map: one alignment
+// holds the whole trajectory). Measured: 15 lost, relocalised at the first frame after the
+// blackout (against keyframe 3, 75 inliers), ATE 0.0119 m (0.0100 m without the blackout).
+TEST(RunEndToEnd, RealChunkRelocalisesAfterABlackout) {
+  VOOM_REQUIRE_DATA("tum_fr1_rpy_0_150");
+  const fs::path source = test::DataPath("tum_fr1_rpy_0_150");
+  const fs::path seq = TempDir("blackout");
+  ASSERT_TRUE(cv::imwrite((seq / "black.png").string(), cv::Mat::zeros(480, 640, CV_8UC3)));
+  ASSERT_TRUE(cv::imwrite((seq / "black_depth.png").string(), cv::Mat::zeros(480, 640, CV_16UC1)));
+  constexpr size_t kFirstBlack = 70, kBlackFrames = 15;
+  std::ifstream in(source / "associations.txt");
+  std::ofstream out(seq / "associations.txt");
+  std::set<std::string> black_times;
+  std::string first_after;
+  size_t n = 0;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    std::string rgb_time, rgb, depth_time, depth;
+    fields >> rgb_time >> rgb >> depth_time >> depth;
+    if (n >= kFirstBlack && n < kFirstBlack + kBlackFrames) {
+      out << rgb_time << " black.png " << depth_time << " black_depth.png\n";
+      black_times.insert(rgb_time);
+    } else {
+      out << rgb_time << ' ' << (source / rgb).string() << ' ' << depth_time << ' ' << (source / depth).string() << '\n';
+      if (n == kFirstBlack + kBlackFrames) first_after = rgb_time;
+    }
+    ++n;
+  }
+  out.close();
+  ASSERT_EQ(n, 150u);
+  fs::copy_file(source / "camera.yaml", seq / "camera.yaml");
+  fs::copy_file(source / "groundtruth.txt", seq / "groundtruth.txt");
+  const std::string run_out = TempDir("blackout_run");
+  const auto run = RunVoom("run --sequence " + seq.string() + " --out " + run_out + " --detections none");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const auto stats = ReadJson(run_out + "/stats.json");
+  EXPECT_EQ(stats["lost_frames"], kBlackFrames);
+  EXPECT_EQ(stats["relocalised"], 1);
+  const auto trajectory = ReadTumTrajectory(run_out + "/trajectory.txt");
+  EXPECT_EQ(trajectory.size(), n - kBlackFrames);
+  bool first_after_tracked = false;
+  for (const auto& pose : trajectory) {
+    char time[32];
+    std::snprintf(time, sizeof time, "%.6f", pose.timestamp);
+    EXPECT_FALSE(black_times.count(time)) << "a black frame has a pose: " << time;
+    if (first_after == time) first_after_tracked = true;
+  }
+  EXPECT_TRUE(first_after_tracked) << "the first frame after the blackout (" << first_after << ") is not tracked";
+  const auto eval = Eval("--groundtruth " + seq.string() + "/groundtruth.txt --estimate " + run_out +
+                         "/trajectory.txt --no-rpe");
+  EXPECT_LT(eval["ate"]["rmse"].get<double>(), 0.016);
 }
 
 // A rolling-shutter synthetic sequence (voom synth --readout: every row rendered from the
