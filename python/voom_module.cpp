@@ -630,6 +630,7 @@ py::dict StatsDict(const RunStats& s) {
   py::dict out;
   out["frames"] = s.frames, out["tracked_frames"] = s.tracked, out["lost_frames"] = s.lost;
   out["relocalised"] = s.relocalised, out["keyframes"] = s.keyframes, out["map_points"] = s.map_points;
+  out["descriptor_recoveries"] = s.descriptor_recoveries;
   out["objects"] = s.objects;
   py::dict guided;
   guided["matches"] = s.guided_matches, guided["frames"] = s.guided_frames;

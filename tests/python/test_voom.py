@@ -80,7 +80,8 @@ def test_run_sequence_gives_the_cli_files_byte_for_byte(synthetic, python_run):
     assert python_run["tracked"] == 60
     assert_same_files(synthetic["cli"], python_run["out"], "run_sequence")
     stats, cli = python_run["slam"].stats(), synthetic["stats"]
-    for key in ["frames", "tracked_frames", "lost_frames", "relocalised", "keyframes", "map_points", "objects"]:
+    for key in ["frames", "tracked_frames", "lost_frames", "relocalised", "descriptor_recoveries", "keyframes",
+                "map_points", "objects"]:
         assert stats[key] == cli[key], key
     for key in ["matches", "drift_frames", "snaps"]:
         assert stats["guided"][key] == cli["guided"][key], key

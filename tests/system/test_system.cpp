@@ -53,6 +53,7 @@ void ExpectStatsEqual(const RunStats& s, const nlohmann::json& j) {
   EXPECT_EQ(s.tracked, j["tracked_frames"].get<size_t>());
   EXPECT_EQ(s.lost, j["lost_frames"].get<size_t>());
   EXPECT_EQ(s.relocalised, j["relocalised"].get<size_t>());
+  EXPECT_EQ(s.descriptor_recoveries, j["descriptor_recoveries"].get<size_t>());
   EXPECT_EQ(s.keyframes, j["keyframes"].get<size_t>());
   EXPECT_EQ(s.map_points, j["map_points"].get<size_t>());
   EXPECT_EQ(s.objects, j["objects"].get<size_t>());
