@@ -166,6 +166,37 @@ TEST(RunEndToEnd, CovisibleKeyframesKeySetsTheMappingNeighbourhood) {
   EXPECT_LT(points[1], points[0]);
 }
 
+// One line of a TUM associations.txt, image paths absolute (a derived sequence in another
+// folder then names the original images; nothing is copied).
+struct AssociatedPair {
+  std::string rgb_time, rgb, depth_time, depth;
+};
+
+std::vector<AssociatedPair> ReadAssociations(const fs::path& sequence) {
+  std::ifstream in(sequence / "associations.txt");
+  std::vector<AssociatedPair> pairs;
+  const auto absolute = [&](const std::string& path) { return (sequence / path).lexically_normal().string(); };
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    AssociatedPair p;
+    fields >> p.rgb_time >> p.rgb >> p.depth_time >> p.depth;
+    p.rgb = absolute(p.rgb);
+    p.depth = absolute(p.depth);
+    pairs.push_back(p);
+  }
+  return pairs;
+}
+
+// A sequence folder of `pairs` with `source`'s camera file and ground truth.
+void WriteDerivedSequence(const fs::path& source, const fs::path& dir, const std::vector<AssociatedPair>& pairs) {
+  std::ofstream out(dir / "associations.txt");
+  for (const auto& p : pairs) out << p.rgb_time << ' ' << p.rgb << ' ' << p.depth_time << ' ' << p.depth << '\n';
+  out.close();
+  fs::copy_file(source / "camera.yaml", dir / "camera.yaml");
+  fs::copy_file(source / "groundtruth.txt", dir / "groundtruth.txt");
+}
+
 // ATE RMSE (m) of one default (threaded, lockstep) run of a real sequence; checks that every
 // frame was tracked.
 double RealRunAte(const std::string& seq, size_t frames, const std::string& args, const std::string& label) {
@@ -241,23 +272,12 @@ TEST(RunEndToEnd, RealChunkAtATenthOfTheFrameRateStillTracksTheFastPans) {
   VOOM_REQUIRE_DATA("tum_fr1_rpy_0_400");
   const fs::path source = test::DataPath("tum_fr1_rpy_0_400");
   const std::string seq = TempDir("every_third_frame");
-  std::ifstream in(source / "associations.txt");
-  std::ofstream out(fs::path(seq) / "associations.txt");
-  const auto absolute = [&](const std::string& path) { return (source / path).lexically_normal().string(); };
-  size_t n = 0, kept = 0;
-  for (std::string line; std::getline(in, line);) {
-    if (line.empty() || line[0] == '#') continue;
-    if (n++ % 3 != 1) continue;
-    std::istringstream fields(line);
-    std::string rgb_time, rgb, depth_time, depth;
-    fields >> rgb_time >> rgb >> depth_time >> depth;
-    out << rgb_time << ' ' << absolute(rgb) << ' ' << depth_time << ' ' << absolute(depth) << '\n';
-    ++kept;
-  }
-  out.close();
+  const std::vector<AssociatedPair> pairs = ReadAssociations(source);
+  std::vector<AssociatedPair> every_third;
+  for (size_t i = 1; i < pairs.size(); i += 3) every_third.push_back(pairs[i]);
+  const size_t kept = every_third.size();
   ASSERT_EQ(kept, 133u);
-  fs::copy_file(source / "camera.yaml", fs::path(seq) / "camera.yaml");
-  fs::copy_file(source / "groundtruth.txt", fs::path(seq) / "groundtruth.txt");
+  WriteDerivedSequence(source, seq, every_third);
   const std::string points = "--detections none";
   const std::string run_out = TempDir("every_third_frame_run");
   const auto run = RunVoom("run --sequence " + seq + " --out " + run_out + " " + points);
@@ -286,29 +306,17 @@ TEST(RunEndToEnd, RealChunkRelocalisesAfterABlackout) {
   ASSERT_TRUE(cv::imwrite((seq / "black.png").string(), cv::Mat::zeros(480, 640, CV_8UC3)));
   ASSERT_TRUE(cv::imwrite((seq / "black_depth.png").string(), cv::Mat::zeros(480, 640, CV_16UC1)));
   constexpr size_t kFirstBlack = 70, kBlackFrames = 15;
-  std::ifstream in(source / "associations.txt");
-  std::ofstream out(seq / "associations.txt");
-  std::set<std::string> black_times;
-  std::string first_after;
-  size_t n = 0;
-  for (std::string line; std::getline(in, line);) {
-    if (line.empty() || line[0] == '#') continue;
-    std::istringstream fields(line);
-    std::string rgb_time, rgb, depth_time, depth;
-    fields >> rgb_time >> rgb >> depth_time >> depth;
-    if (n >= kFirstBlack && n < kFirstBlack + kBlackFrames) {
-      out << rgb_time << " black.png " << depth_time << " black_depth.png\n";
-      black_times.insert(rgb_time);
-    } else {
-      out << rgb_time << ' ' << (source / rgb).string() << ' ' << depth_time << ' ' << (source / depth).string() << '\n';
-      if (n == kFirstBlack + kBlackFrames) first_after = rgb_time;
-    }
-    ++n;
-  }
-  out.close();
+  std::vector<AssociatedPair> pairs = ReadAssociations(source);
+  const size_t n = pairs.size();
   ASSERT_EQ(n, 150u);
-  fs::copy_file(source / "camera.yaml", seq / "camera.yaml");
-  fs::copy_file(source / "groundtruth.txt", seq / "groundtruth.txt");
+  std::set<std::string> black_times;
+  for (size_t i = kFirstBlack; i < kFirstBlack + kBlackFrames; ++i) {
+    pairs[i].rgb = "black.png";
+    pairs[i].depth = "black_depth.png";
+    black_times.insert(pairs[i].rgb_time);
+  }
+  const std::string first_after = pairs[kFirstBlack + kBlackFrames].rgb_time;
+  WriteDerivedSequence(source, seq, pairs);
   const std::string run_out = TempDir("blackout_run");
   const auto run = RunVoom("run --sequence " + seq.string() + " --out " + run_out + " --detections none");
   ASSERT_EQ(run.exit_code, 0) << run.output;
