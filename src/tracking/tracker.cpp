@@ -452,6 +452,15 @@ std::vector<int> Tracker::MatchMapPointsByDescriptor(const Frame& frame, const F
   return SearchByDescriptor(frame.features, source, options, nullptr, &train_mask);
 }
 
+void Tracker::AssignDescriptorMatches(Frame& frame, const FrameFeatures& source,
+                                      const std::vector<MapPoint*>& source_points,
+                                      const std::vector<bool>* source_outliers) const {
+  const auto matches = MatchMapPointsByDescriptor(frame, source, source_points, source_outliers, kDescriptorRatio);
+  for (size_t i = 0; i < matches.size(); ++i) {
+    if (matches[i] >= 0) frame.points[i] = source_points[size_t(matches[i])];
+  }
+}
+
 bool Tracker::TrackLastFrameFrom(Frame& frame, const Rigid3& predicted) {
   frame.cam_from_world = predicted;
   frame.has_pose = true;
@@ -493,10 +502,7 @@ bool Tracker::TrackLastFrameByDescriptor(Frame& frame, bool motion_model_ok) {
   frame.has_pose = true;
   frame.ResetMatches();
   const Frame& last = last_frame_;
-  const auto matches = MatchMapPointsByDescriptor(frame, last.features, last.points, &last.outliers, kDescriptorRatio);
-  for (size_t i = 0; i < matches.size(); ++i) {
-    if (matches[i] >= 0) frame.points[i] = last.points[size_t(matches[i])];
-  }
+  AssignDescriptorMatches(frame, last.features, last.points, &last.outliers);
   AddObjectGuidedMatches(frame);
   bool ok = false;
   if (frame.NumMatches() >= kMinFrameToFrameMatches) {
@@ -523,11 +529,7 @@ bool Tracker::TrackLastFrameByDescriptor(Frame& frame, bool motion_model_ok) {
 bool Tracker::TrackReferenceKeyframe(Frame& frame) {
   Keyframe* reference = reference_keyframe_;
   frame.ResetMatches();
-  const auto matches =
-      MatchMapPointsByDescriptor(frame, reference->features, reference->points, nullptr, kDescriptorRatio);
-  for (size_t i = 0; i < matches.size(); ++i) {
-    if (matches[i] >= 0) frame.points[i] = reference->points[size_t(matches[i])];
-  }
+  AssignDescriptorMatches(frame, reference->features, reference->points, nullptr);
   frame.cam_from_world = last_frame_.has_pose ? last_frame_.cam_from_world : reference->cam_from_world;
   frame.has_pose = true;
   AddObjectGuidedMatches(frame);

@@ -110,6 +110,9 @@ class Tracker {
   std::vector<int> MatchMapPointsByDescriptor(const Frame& frame, const FrameFeatures& source,
                                               const std::vector<MapPoint*>& source_points,
                                               const std::vector<bool>* source_outliers, float ratio) const;
+  // Those matches (ratio kDescriptorRatio) taken as the frame's map points.
+  void AssignDescriptorMatches(Frame& frame, const FrameFeatures& source, const std::vector<MapPoint*>& source_points,
+                               const std::vector<bool>* source_outliers) const;
   // The frame-to-frame projection search of the last frame's points from `predicted`, then the pose.
   bool TrackLastFrameFrom(Frame& frame, const Rigid3& predicted);
   bool TrackReferenceKeyframe(Frame& frame);
