@@ -24,6 +24,13 @@
 #                      separated LIST and each phase p < N, the sequence of every Nth frame from
 #                      frame p (OUT/sequences/NAME_everyN_fromP, paths into the original; its
 #                      ground truth and detections). Sudden turns are N times larger per frame.
+#   --there-and-back   also run every sequence there and back, a real-image revisit: every 2nd
+#                      frame from frame p forwards, then every 2nd frame from the other phase
+#                      backwards (OUT/sequences/NAME_there_and_back_fromP, p = 0, 1), so the
+#                      return leg sees the outward leg's views again after its drift, in other
+#                      images. Evenly spaced new timestamps; ground truth and detections follow
+#                      the images. Its camera.yaml sets Tracking.rollingShutterReadout: 0, because
+#                      a reversed image keeps the shear of its original motion (README).
 #   --jobs N           parallel jobs (default: number of cores). Runs are deterministic (lockstep
 #                      threads), so ATE does not depend on N; the timings do (shared cores).
 #   --parallel ARGS    extra GNU parallel arguments (e.g. "--sshlogin 4/host1,4/host2").
@@ -41,6 +48,7 @@ OUT=""
 JOBS_ONLY=0
 SUBSAMPLE=""
 TABLE_ONLY=0
+THERE_AND_BACK=0
 SEQS=()
 EXTRA=()
 while [[ $# -gt 0 ]]; do
@@ -49,11 +57,12 @@ while [[ $# -gt 0 ]]; do
     --perturb) PERTURB+=("$2"); shift 2 ;;
     --jobs) JOBS="$2"; shift 2 ;;
     --subsample) SUBSAMPLE="$2"; shift 2 ;;
+    --there-and-back) THERE_AND_BACK=1; shift ;;
     --parallel) PARALLEL_ARGS="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
     --jobs-only) JOBS_ONLY=1; shift ;;
     --table-only) TABLE_ONLY=1; shift ;;
-    -h|--help) sed -n '2,30p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,37p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --) shift; EXTRA=("$@"); break ;;
     -*) echo "real_table: unknown option $1" >&2; exit 2 ;;
     *) SEQS+=("$1"); shift ;;
@@ -157,6 +166,18 @@ if [[ -n "$SUBSAMPLE" ]]; then
             print $1, rgb, $3, depth }' "$seq/associations.txt" >"$sub/associations.txt"
         SEQS+=("$sub")
       done
+    done
+  done
+fi
+
+if [[ $THERE_AND_BACK -eq 1 ]]; then
+  ORIGINALS=("${SEQS[@]}")
+  for seq in "${ORIGINALS[@]}"; do
+    seq="$(cd "$seq" && pwd -P)"
+    for phase in 0 1; do
+      sub="$OUT/sequences/$(basename "$seq")_there_and_back_from${phase}"
+      python3 "$ROOT/bench/there_and_back.py" "$seq" "$sub" "$phase" || exit 1
+      SEQS+=("$sub")
     done
   done
 fi

@@ -1,0 +1,79 @@
+#!/usr/bin/env python3
+"""Derive a "there and back" sequence from a real TUM-layout sequence (bench/real_table.sh
+--there-and-back); not part of the tests.
+
+    there_and_back.py SEQUENCE_DIR OUT_DIR PHASE
+
+Outward leg: every 2nd associated pair from pair PHASE, forwards. Return leg: every 2nd pair
+from the other phase, backwards. The return leg therefore revisits the outward leg's views
+after the drift of the whole outward leg, but in different images (never the same frame
+twice). Timestamps are rewritten evenly (two original frame intervals apart, depth keeping
+its offset from colour); the ground truth is rewritten to the new timestamps (the original
+pose nearest in time, within 20 ms, as the TUM tools associate). Image paths point into the
+original; detections.json is linked (detections follow image basenames).
+
+Rolling shutter: a Kinect's rows are read top to bottom while the camera moves. Played
+backwards, an image keeps the shear of its original motion, which the reversed motion model
+would undo in the wrong direction, so camera.yaml sets Tracking.rollingShutterReadout: 0
+(global shutter, as ORB-SLAM2) for both legs alike.
+"""
+import bisect
+import os
+import sys
+
+
+def read_rows(path, min_fields):
+    with open(path) as f:
+        return [line.split() for line in f if not line.startswith("#") and len(line.split()) >= min_fields]
+
+
+def main():
+    if len(sys.argv) != 4 or sys.argv[3] not in ("0", "1"):
+        sys.exit("usage: there_and_back.py SEQUENCE_DIR OUT_DIR PHASE(0|1)")
+    seq, out, phase = os.path.realpath(sys.argv[1]), sys.argv[2], int(sys.argv[3])
+    for name in ("associations.txt", "groundtruth.txt", "camera.yaml"):
+        if not os.path.isfile(os.path.join(seq, name)):
+            sys.exit(f"there_and_back: {os.path.join(seq, name)} is missing")
+
+    def absolute(p):
+        return p if p.startswith("/") else os.path.join(seq, p)
+
+    pairs = [(float(r[0]), absolute(r[1]), float(r[2]), absolute(r[3]))
+             for r in read_rows(os.path.join(seq, "associations.txt"), 4)]
+    if len(pairs) < 4:
+        sys.exit(f"there_and_back: {seq}/associations.txt has {len(pairs)} pairs, too few")
+    outward = pairs[phase::2]
+    back = pairs[1 - phase::2][::-1]
+    truth = sorted((float(r[0]), r[1:8]) for r in read_rows(os.path.join(seq, "groundtruth.txt"), 8))
+    times = [t for t, _ in truth]
+
+    def pose_at(t):
+        k = bisect.bisect_left(times, t)
+        near = min((j for j in (k - 1, k) if 0 <= j < len(times)), key=lambda j: abs(times[j] - t))
+        return truth[near][1] if abs(times[near] - t) <= 0.02 else None
+
+    interval = 2.0 * (pairs[-1][0] - pairs[0][0]) / (len(pairs) - 1)
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, "associations.txt"), "w") as fa, open(os.path.join(out, "groundtruth.txt"), "w") as fg:
+        fg.write("# timestamp tx ty tz qx qy qz qw (there and back of %s)\n" % seq)
+        for k, (t, rgb, t_depth, depth) in enumerate(outward + back):
+            t_new = pairs[0][0] + k * interval
+            fa.write("%.6f %s %.6f %s\n" % (t_new, rgb, t_new + (t_depth - t), depth))
+            pose = pose_at(t)
+            if pose is not None:
+                fg.write("%.6f %s\n" % (t_new, " ".join(pose)))
+    with open(os.path.join(seq, "camera.yaml")) as f:
+        camera = [line for line in f if not line.startswith("Tracking.rollingShutterReadout:")]
+    if camera and not camera[-1].endswith("\n"):
+        camera[-1] += "\n"
+    camera.append("Tracking.rollingShutterReadout: 0  # there and back: reversed images keep their shear\n")
+    with open(os.path.join(out, "camera.yaml"), "w") as f:
+        f.writelines(camera)
+    detections = os.path.join(seq, "detections.json")
+    link = os.path.join(out, "detections.json")
+    if os.path.isfile(detections) and not os.path.lexists(link):
+        os.symlink(detections, link)
+
+
+if __name__ == "__main__":
+    main()
