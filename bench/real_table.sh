@@ -62,7 +62,7 @@ while [[ $# -gt 0 ]]; do
     --out) OUT="$2"; shift 2 ;;
     --jobs-only) JOBS_ONLY=1; shift ;;
     --table-only) TABLE_ONLY=1; shift ;;
-    -h|--help) sed -n '2,37p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,38p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --) shift; EXTRA=("$@"); break ;;
     -*) echo "real_table: unknown option $1" >&2; exit 2 ;;
     *) SEQS+=("$1"); shift ;;
