@@ -147,9 +147,10 @@ if [[ -d "$DATA" ]]; then
   done
 fi
 [[ ${#SEQS[@]} -gt 0 ]] || { echo "real_table: no sequences (none in $DATA, none given)" >&2; exit 1; }
+# Derived sequences (--subsample, --there-and-back) are made from the original sequences only.
+ORIGINALS=("${SEQS[@]}")
 if [[ -n "$SUBSAMPLE" ]]; then
   IFS=',' read -r -a STEPS <<<"$SUBSAMPLE"
-  ORIGINALS=("${SEQS[@]}")
   for seq in "${ORIGINALS[@]}"; do
     seq="$(cd "$seq" && pwd -P)"
     for step in "${STEPS[@]}"; do
@@ -171,7 +172,6 @@ if [[ -n "$SUBSAMPLE" ]]; then
 fi
 
 if [[ $THERE_AND_BACK -eq 1 ]]; then
-  ORIGINALS=("${SEQS[@]}")
   for seq in "${ORIGINALS[@]}"; do
     seq="$(cd "$seq" && pwd -P)"
     for phase in 0 1; do

@@ -24,7 +24,8 @@ import sys
 
 def read_rows(path, min_fields):
     with open(path) as f:
-        return [line.split() for line in f if not line.startswith("#") and len(line.split()) >= min_fields]
+        rows = [line.split() for line in f if not line.startswith("#")]
+    return [r for r in rows if len(r) >= min_fields]
 
 
 def main():
