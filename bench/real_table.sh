@@ -31,6 +31,11 @@
 #                      images. Evenly spaced new timestamps; ground truth and detections follow
 #                      the images. Its camera.yaml sets Tracking.rollingShutterReadout: 0, because
 #                      a reversed image keeps the shear of its original motion (README).
+#   --ping-pong N      also run every sequence back and forth at the full frame rate, N legs
+#                      (N >= 2; round trips, every frame once per leg, OUT/sequences/
+#                      NAME_ping_pongN): each return leg sees the images of the leg before,
+#                      reversed, after the drift of every leg before it. Camera as for
+#                      --there-and-back (no rolling-shutter model).
 #   --jobs N           parallel jobs (default: number of cores). Runs are deterministic (lockstep
 #                      threads), so ATE does not depend on N; the timings do (shared cores).
 #   --parallel ARGS    extra GNU parallel arguments (e.g. "--sshlogin 4/host1,4/host2").
@@ -49,6 +54,7 @@ JOBS_ONLY=0
 SUBSAMPLE=""
 TABLE_ONLY=0
 THERE_AND_BACK=0
+PING_PONG=0
 SEQS=()
 EXTRA=()
 while [[ $# -gt 0 ]]; do
@@ -58,11 +64,12 @@ while [[ $# -gt 0 ]]; do
     --jobs) JOBS="$2"; shift 2 ;;
     --subsample) SUBSAMPLE="$2"; shift 2 ;;
     --there-and-back) THERE_AND_BACK=1; shift ;;
+    --ping-pong) PING_PONG="$2"; shift 2 ;;
     --parallel) PARALLEL_ARGS="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
     --jobs-only) JOBS_ONLY=1; shift ;;
     --table-only) TABLE_ONLY=1; shift ;;
-    -h|--help) sed -n '2,38p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,43p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --) shift; EXTRA=("$@"); break ;;
     -*) echo "real_table: unknown option $1" >&2; exit 2 ;;
     *) SEQS+=("$1"); shift ;;
@@ -147,7 +154,7 @@ if [[ -d "$DATA" ]]; then
   done
 fi
 [[ ${#SEQS[@]} -gt 0 ]] || { echo "real_table: no sequences (none in $DATA, none given)" >&2; exit 1; }
-# Derived sequences (--subsample, --there-and-back) are made from the original sequences only.
+# Derived sequences (--subsample, --there-and-back, --ping-pong) are made from the original sequences only.
 ORIGINALS=("${SEQS[@]}")
 if [[ -n "$SUBSAMPLE" ]]; then
   IFS=',' read -r -a STEPS <<<"$SUBSAMPLE"
@@ -179,6 +186,16 @@ if [[ $THERE_AND_BACK -eq 1 ]]; then
       python3 "$ROOT/bench/there_and_back.py" "$seq" "$sub" "$phase" || exit 1
       SEQS+=("$sub")
     done
+  done
+fi
+
+if [[ "$PING_PONG" != 0 ]]; then
+  [[ "$PING_PONG" =~ ^[0-9]+$ && "$PING_PONG" -ge 2 ]] || { echo "real_table: --ping-pong takes N >= 2 legs, not '$PING_PONG'" >&2; exit 2; }
+  for seq in "${ORIGINALS[@]}"; do
+    seq="$(cd "$seq" && pwd -P)"
+    sub="$OUT/sequences/$(basename "$seq")_ping_pong${PING_PONG}"
+    python3 "$ROOT/bench/there_and_back.py" "$seq" "$sub" 0 --legs "$PING_PONG" --step 1 || exit 1
+    SEQS+=("$sub")
   done
 fi
 

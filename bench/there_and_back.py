@@ -1,21 +1,25 @@
 #!/usr/bin/env python3
 """Derive a "there and back" sequence from a real TUM-layout sequence (bench/real_table.sh
---there-and-back); not part of the tests.
+--there-and-back, --ping-pong); not part of the tests.
 
-    there_and_back.py SEQUENCE_DIR OUT_DIR PHASE
+    there_and_back.py SEQUENCE_DIR OUT_DIR PHASE [--legs N] [--step S]
 
-Outward leg: every 2nd associated pair from pair PHASE, forwards. Return leg: every 2nd pair
-from the other phase, backwards. The return leg therefore revisits the outward leg's views
-after the drift of the whole outward leg, but in different images (never the same frame
-twice). Timestamps are rewritten evenly (two original frame intervals apart, depth keeping
-its offset from colour); the ground truth is rewritten to the new timestamps (the original
-pose nearest in time, within 20 ms, as the TUM tools associate). Image paths point into the
-original; detections.json is linked (detections follow image basenames).
+The chunk is played N times (legs, default 2), forwards and backwards in turn, using every
+S-th associated pair (default 2). Leg k uses the pairs from (PHASE + k) mod S, so with the
+default the outward leg is every 2nd pair from pair PHASE, forwards, and the return leg every
+2nd pair from the other phase, backwards: it revisits the outward leg's views after the drift
+of the whole outward leg, in different images (never the same frame twice). With S = 1
+(--ping-pong) every leg plays every frame at the full rate: the return legs see the very
+images of the legs before them, in reverse order (a return leg leaves out both end frames).
+Timestamps are rewritten evenly (S original frame intervals apart, depth keeping its offset
+from colour); the ground truth is rewritten to the new timestamps (the original pose nearest
+in time, within 20 ms, as the TUM tools associate). Image paths point into the original;
+detections.json is linked (detections follow image basenames).
 
 Rolling shutter: a Kinect's rows are read top to bottom while the camera moves. Played
 backwards, an image keeps the shear of its original motion, which the reversed motion model
 would undo in the wrong direction, so camera.yaml sets Tracking.rollingShutterReadout: 0
-(global shutter, as ORB-SLAM2) for both legs alike.
+(global shutter, as ORB-SLAM2) for every leg alike.
 """
 import bisect
 import os
@@ -29,9 +33,19 @@ def read_rows(path, min_fields):
 
 
 def main():
-    if len(sys.argv) != 4 or sys.argv[3] not in ("0", "1"):
-        sys.exit("usage: there_and_back.py SEQUENCE_DIR OUT_DIR PHASE(0|1)")
-    seq, out, phase = os.path.realpath(sys.argv[1]), sys.argv[2], int(sys.argv[3])
+    args = sys.argv[1:]
+    options = {"--legs": 2, "--step": 2}
+    positional = []
+    while args:
+        if args[0] in options and len(args) > 1 and args[1].isdigit() and int(args[1]) >= 1:
+            options[args[0]] = int(args[1])
+            args = args[2:]
+        else:
+            positional.append(args.pop(0))
+    legs, step = options["--legs"], options["--step"]
+    if len(positional) != 3 or not positional[2].isdigit() or int(positional[2]) >= step or legs < 2:
+        sys.exit("usage: there_and_back.py SEQUENCE_DIR OUT_DIR PHASE [--legs N>=2] [--step S>=1], 0 <= PHASE < S")
+    seq, out, phase = os.path.realpath(positional[0]), positional[1], int(positional[2])
     for name in ("associations.txt", "groundtruth.txt", "camera.yaml"):
         if not os.path.isfile(os.path.join(seq, name)):
             sys.exit(f"there_and_back: {os.path.join(seq, name)} is missing")
@@ -41,10 +55,17 @@ def main():
 
     pairs = [(float(r[0]), absolute(r[1]), float(r[2]), absolute(r[3]))
              for r in read_rows(os.path.join(seq, "associations.txt"), 4)]
-    if len(pairs) < 4:
+    if len(pairs) < 2 * step:
         sys.exit(f"there_and_back: {seq}/associations.txt has {len(pairs)} pairs, too few")
-    outward = pairs[phase::2]
-    back = pairs[1 - phase::2][::-1]
+    played = []
+    for k in range(legs):
+        leg = pairs[(phase + k) % step::step]
+        if k % 2 == 1:
+            leg = leg[::-1]
+        # With every frame, a return leg leaves out both ends: the frame it turns at (the last
+        # of the leg before) and the first frame (the next leg's start). The legs make round
+        # trips, each frame shown once per leg.
+        played += leg[1:-1] if step == 1 and k % 2 == 1 else leg
     truth = sorted((float(r[0]), r[1:8]) for r in read_rows(os.path.join(seq, "groundtruth.txt"), 8))
     times = [t for t, _ in truth]
 
@@ -53,11 +74,11 @@ def main():
         near = min((j for j in (k - 1, k) if 0 <= j < len(times)), key=lambda j: abs(times[j] - t))
         return truth[near][1] if abs(times[near] - t) <= 0.02 else None
 
-    interval = 2.0 * (pairs[-1][0] - pairs[0][0]) / (len(pairs) - 1)
+    interval = step * (pairs[-1][0] - pairs[0][0]) / (len(pairs) - 1)
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "associations.txt"), "w") as fa, open(os.path.join(out, "groundtruth.txt"), "w") as fg:
         fg.write("# timestamp tx ty tz qx qy qz qw (there and back of %s)\n" % seq)
-        for k, (t, rgb, t_depth, depth) in enumerate(outward + back):
+        for k, (t, rgb, t_depth, depth) in enumerate(played):
             t_new = pairs[0][0] + k * interval
             fa.write("%.6f %s %.6f %s\n" % (t_new, rgb, t_new + (t_depth - t), depth))
             pose = pose_at(t)
