@@ -58,8 +58,9 @@ voom_test(export voom_export voom_synth)  # synth: ground-truth surfaces of the 
 voom_test(viewer voom_viewer voom_eval)
 # heavy_e2e: the README's synthetic examples (the full 300-frame `voom synth --preset easy`
 # and run, then eval / export / compare / render on them), the accuracy runs of whole real
-# sequences (feature-count perturbations: six runs; the 150- and 400-frame runs with objects)
-# and the two revisit coupling tests (a revisit sequence and two runs of it each).
+# sequences (feature-count perturbations: six runs; the 150- and 400-frame runs with objects),
+# the two revisit coupling tests (a revisit sequence and two runs of it each) and the real-image
+# revisit (tum_fr1_rpy_0_150 there and back at the full rate, six runs).
 # Only .ci/run's ASan+UBSan stage leaves them out (`ctest -LE heavy_e2e`), after the Release
 # run of scripts/test.sh has passed them: under ASan they were a third of that stage's CPU
 # time (README, "Sanitizers"). What they run stays under ASan there through the other tests:
@@ -72,6 +73,7 @@ voom_test(cli voom_io voom_eval voom_map opencv_imgcodecs opencv_imgproc
         RunEndToEnd.SecondRealChunkIsRobustToFeatureCount
         RunEndToEnd.RollingShutterSyntheticNeedsTheShearsTranslation
         RunEndToEnd.RealSequencesWithObjectsTrackEveryFrame
+        RunEndToEnd.RealImageRevisitObjectsHoldWherePointsDrift
         RevisitCoupling.ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarved
         RevisitCoupling.ObjectGuidedFusionInMappingCorrectsTheDriftOfTheRevisit)
 voom_test(system voom_system opencv_imgcodecs opencv_imgproc)

@@ -1,6 +1,7 @@
 // End-to-end tests of `voom run` through the binary: accuracy on synthetic and real
 // sequences, the output contract, determinism and bad input.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -292,6 +293,71 @@ TEST(RunEndToEnd, RealChunkAtATenthOfTheFrameRateStillTracksTheFastPans) {
   const double motion_model_only =
       RealRunAte(seq, kept, points + " --set Tracking.descriptorFallback=0", "every_third_frame_no_fallback");
   EXPECT_LT(with_fallback, 0.5 * motion_model_only);
+}
+
+// A real-image revisit at the full frame rate (bench/real_table.sh --ping-pong 2): the chunk
+// forwards, then backwards, the return leg seeing the outward leg's images again in reverse
+// order after the outward leg's drift. Global-shutter model (a reversed image keeps the shear
+// of its original motion), as ORB-SLAM2: without the shutter model the fast pans around frame 50
+// throw point tracking off, and on the way back it maps the start anew, 15 cm off at the end,
+// where the objects' old points put the frame back on the first leg's map (a snap in odometry,
+// a drift correction in mapping; their keyframes join local BA). Measured, 900 / 1000 / 1100
+// features: points only 0.0745 / 0.0715 / 0.0652 m, objects full 0.0438 / 0.0330 / 0.0418 m
+// (snaps 1 / 2 / 1); the forward leg alone gives the two the same error (README, sessions 16
+// and 17: 1.02x over the bench's ten runs).
+TEST(RunEndToEnd, RealImageRevisitObjectsHoldWherePointsDrift) {
+  VOOM_REQUIRE_DATA("tum_fr1_rpy_0_150");
+  const fs::path source = test::DataPath("tum_fr1_rpy_0_150");
+  const std::vector<AssociatedPair> pairs = ReadAssociations(source);
+  ASSERT_EQ(pairs.size(), 150u);
+  std::vector<AssociatedPair> played = pairs;
+  played.insert(played.end(), pairs.rbegin() + 1, pairs.rend() - 1);  // back, both ends left out
+  const std::vector<StampedPose> truth = ReadTumTrajectory((source / "groundtruth.txt").string());
+  ASSERT_FALSE(truth.empty());
+  // New, evenly spaced timestamps; each frame keeps its depth offset and its original pose.
+  const double t0 = std::stod(pairs.front().rgb_time);
+  const double dt = (std::stod(pairs.back().rgb_time) - t0) / double(pairs.size() - 1);
+  const fs::path seq = TempDir("ping_pong");
+  std::vector<StampedPose> played_truth;
+  char time[32];
+  for (size_t k = 0; k < played.size(); ++k) {
+    AssociatedPair& p = played[k];
+    const double t = std::stod(p.rgb_time), t_new = t0 + double(k) * dt;
+    std::snprintf(time, sizeof time, "%.6f", t_new);
+    p.rgb_time = time;
+    std::snprintf(time, sizeof time, "%.6f", t_new + std::stod(p.depth_time) - t);
+    p.depth_time = time;
+    const auto nearest = std::min_element(truth.begin(), truth.end(), [t](const StampedPose& a, const StampedPose& b) {
+      return std::abs(a.timestamp - t) < std::abs(b.timestamp - t);
+    });
+    if (std::abs(nearest->timestamp - t) <= 0.02) played_truth.push_back({t_new, nearest->world_from_cam});
+  }
+  WriteDerivedSequence(source, seq, played);
+  WriteTumTrajectory((seq / "groundtruth.txt").string(), played_truth);
+  ASSERT_GT(played_truth.size(), 290u);
+  const std::string detections = "--detections " + (source / "detections.json").string();
+  std::vector<double> points, full;
+  for (const int features : {900, 1000, 1100}) {
+    const std::string common = "--set Tracking.rollingShutterReadout=0 --set ORBextractor.nFeatures=" + std::to_string(features);
+    const std::string label = "ping_pong_" + std::to_string(features);
+    points.push_back(RealRunAte(seq.string(), played.size(), "--detections none " + common, label + "_points"));
+    const std::string full_out = TempDir(label + "_full");
+    const auto run = RunVoom("run --sequence " + seq.string() + " --out " + full_out + " " + detections + " " + common);
+    ASSERT_EQ(run.exit_code, 0) << run.output;
+    const auto stats = ReadJson(full_out + "/stats.json");
+    EXPECT_EQ(stats["lost_frames"], 0) << label;
+    // The coupling acted: the objects' old points moved a frame or the recent map back.
+    EXPECT_GE(stats["guided"]["snaps"].get<int>() + stats["object_fusion"]["drift_corrections"].get<int>(), 1) << label;
+    EXPECT_GT(stats["local_ba"]["object_keyframes"].get<int>(), 0) << label;
+    full.push_back(Eval("--groundtruth " + seq.string() + "/groundtruth.txt --estimate " + full_out +
+                        "/trajectory.txt --no-rpe")["ate"]["rmse"]
+                       .get<double>());
+    std::printf("%s: points only %.4f m, objects full %.4f m\n", label.c_str(), points.back(), full.back());
+    EXPECT_LT(full.back(), 0.9 * points.back()) << label << ": full " << full.back() << " m, points " << points.back();
+  }
+  std::sort(points.begin(), points.end());
+  std::sort(full.begin(), full.end());
+  EXPECT_LT(full[1], 0.75 * points[1]) << "medians: full " << full[1] << " m, points only " << points[1] << " m";
 }
 
 // Tracking loss and relocalisation on real data: half a second of black frames (lens covered)
