@@ -21,6 +21,7 @@ backwards, an image keeps the shear of its original motion, which the reversed m
 would undo in the wrong direction, so camera.yaml sets Tracking.rollingShutterReadout: 0
 (global shutter, as ORB-SLAM2) for every leg alike.
 """
+import argparse
 import bisect
 import os
 import sys
@@ -33,19 +34,17 @@ def read_rows(path, min_fields):
 
 
 def main():
-    args = sys.argv[1:]
-    options = {"--legs": 2, "--step": 2}
-    positional = []
-    while args:
-        if args[0] in options and len(args) > 1 and args[1].isdigit() and int(args[1]) >= 1:
-            options[args[0]] = int(args[1])
-            args = args[2:]
-        else:
-            positional.append(args.pop(0))
-    legs, step = options["--legs"], options["--step"]
-    if len(positional) != 3 or not positional[2].isdigit() or int(positional[2]) >= step or legs < 2:
-        sys.exit("usage: there_and_back.py SEQUENCE_DIR OUT_DIR PHASE [--legs N>=2] [--step S>=1], 0 <= PHASE < S")
-    seq, out, phase = os.path.realpath(positional[0]), positional[1], int(positional[2])
+    parser = argparse.ArgumentParser(description="Derive a there-and-back sequence (see the module's docstring).")
+    parser.add_argument("sequence_dir")
+    parser.add_argument("out_dir")
+    parser.add_argument("phase", type=int, help="first pair of the outward leg, 0 <= PHASE < STEP")
+    parser.add_argument("--legs", type=int, default=2, help="legs back and forth, >= 2 (default 2)")
+    parser.add_argument("--step", type=int, default=2, help="every STEP-th pair, >= 1 (default 2)")
+    a = parser.parse_args()
+    legs, step = a.legs, a.step
+    if legs < 2 or step < 1 or not 0 <= a.phase < step:
+        parser.error("need --legs >= 2, --step >= 1 and 0 <= PHASE < STEP")
+    seq, out, phase = os.path.realpath(a.sequence_dir), a.out_dir, a.phase
     for name in ("associations.txt", "groundtruth.txt", "camera.yaml"):
         if not os.path.isfile(os.path.join(seq, name)):
             sys.exit(f"there_and_back: {os.path.join(seq, name)} is missing")

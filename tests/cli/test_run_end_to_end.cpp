@@ -199,13 +199,15 @@ void WriteDerivedSequence(const fs::path& source, const fs::path& dir, const std
 }
 
 // ATE RMSE (m) of one default (threaded, lockstep) run of a real sequence; checks that every
-// frame was tracked.
-double RealRunAte(const std::string& seq, size_t frames, const std::string& args, const std::string& label) {
+// frame was tracked. `stats_out`, if given, receives the run's stats.json.
+double RealRunAte(const std::string& seq, size_t frames, const std::string& args, const std::string& label,
+                  nlohmann::json* stats_out = nullptr) {
   const std::string out = TempDir(label);
   const auto r = RunVoom("run --sequence " + seq + " --out " + out + " " + args);
   EXPECT_EQ(r.exit_code, 0) << label << ": " << r.output;
   if (r.exit_code != 0) return 1.0;
   const auto stats = ReadJson(out + "/stats.json");
+  if (stats_out) *stats_out = stats;
   EXPECT_EQ(stats["lost_frames"], 0) << label;
   EXPECT_EQ(ReadTumTrajectory(out + "/trajectory.txt").size(), frames) << label;
   const auto ate = Eval("--groundtruth " + seq + "/groundtruth.txt --estimate " + out + "/trajectory.txt --no-rpe");
@@ -298,9 +300,9 @@ TEST(RunEndToEnd, RealChunkAtATenthOfTheFrameRateStillTracksTheFastPans) {
 // A real-image revisit at the full frame rate (bench/real_table.sh --ping-pong 2): the chunk
 // forwards, then backwards, the return leg seeing the outward leg's images again in reverse
 // order after the outward leg's drift. Global-shutter model (a reversed image keeps the shear
-// of its original motion), as ORB-SLAM2: without the shutter model the fast pans around frame 50
-// throw point tracking off, and on the way back it maps the start anew, 15 cm off at the end,
-// where the objects' old points put the frame back on the first leg's map (a snap in odometry,
+// of its original motion), as ORB-SLAM2: without the shutter model the reversed fast pan around
+// frame 50 throws point tracking 3 -> 16 cm off and it stays about 15 cm off to the end of the
+// return leg, where the objects' old points put the frame back on the first leg's map (a snap in odometry,
 // a drift correction in mapping; their keyframes join local BA). Measured, 900 / 1000 / 1100
 // features: points only 0.0745 / 0.0715 / 0.0652 m, objects full 0.0438 / 0.0330 / 0.0418 m
 // (snaps 1 / 2 / 1); the forward leg alone gives the two the same error (README, sessions 16
@@ -341,17 +343,12 @@ TEST(RunEndToEnd, RealImageRevisitObjectsHoldWherePointsDrift) {
     const std::string common = "--set Tracking.rollingShutterReadout=0 --set ORBextractor.nFeatures=" + std::to_string(features);
     const std::string label = "ping_pong_" + std::to_string(features);
     points.push_back(RealRunAte(seq.string(), played.size(), "--detections none " + common, label + "_points"));
-    const std::string full_out = TempDir(label + "_full");
-    const auto run = RunVoom("run --sequence " + seq.string() + " --out " + full_out + " " + detections + " " + common);
-    ASSERT_EQ(run.exit_code, 0) << run.output;
-    const auto stats = ReadJson(full_out + "/stats.json");
-    EXPECT_EQ(stats["lost_frames"], 0) << label;
+    nlohmann::json stats;
+    full.push_back(RealRunAte(seq.string(), played.size(), detections + " " + common, label + "_full", &stats));
+    ASSERT_TRUE(stats.is_object()) << label << ": the run failed";
     // The coupling acted: the objects' old points moved a frame or the recent map back.
     EXPECT_GE(stats["guided"]["snaps"].get<int>() + stats["object_fusion"]["drift_corrections"].get<int>(), 1) << label;
     EXPECT_GT(stats["local_ba"]["object_keyframes"].get<int>(), 0) << label;
-    full.push_back(Eval("--groundtruth " + seq.string() + "/groundtruth.txt --estimate " + full_out +
-                        "/trajectory.txt --no-rpe")["ate"]["rmse"]
-                       .get<double>());
     std::printf("%s: points only %.4f m, objects full %.4f m\n", label.c_str(), points.back(), full.back());
     EXPECT_LT(full.back(), 0.9 * points.back()) << label << ": full " << full.back() << " m, points " << points.back();
   }
