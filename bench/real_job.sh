@@ -20,10 +20,11 @@ if [[ $status -eq 0 ]]; then
   "$VOOM" eval --groundtruth "$SEQ/groundtruth.txt" --estimate "$DIR/run/trajectory.txt" --no-rpe --json \
     >"$DIR/eval.json" 2>>"$DIR/log.txt" || status=$?
 fi
-python3 - "$DIR" "$NAME" "$MODE" "$PERT" "$status" "$*" <<'PY'
+python3 - "$DIR" "$NAME" "$MODE" "$PERT" "$status" "$*" "$SEQ" <<'PY'
 import json, os, sys
 d, name, mode, pert, status, args = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], int(sys.argv[5]), sys.argv[6]
-r = {"sequence": name, "mode": mode, "perturbation": pert, "args": args, "status": status}
+seq = os.path.realpath(sys.argv[7])
+r = {"sequence": name, "mode": mode, "perturbation": pert, "args": args, "status": status, "sequence_dir": seq}
 if status == 0:
     stats = json.load(open(os.path.join(d, "run", "stats.json")))
     ev = json.load(open(os.path.join(d, "eval.json")))

@@ -80,9 +80,9 @@ done
 mkdir -p "$OUT"
 
 make_table() {
-  python3 - "$OUT" <<'PY'
-import csv, glob, json, os, statistics, sys
-out = sys.argv[1]
+  python3 - "$OUT" "$VOOM" <<'PY'
+import csv, glob, json, os, statistics, subprocess, sys
+out, voom = sys.argv[1], sys.argv[2]
 rows = [json.load(open(f)) for f in sorted(glob.glob(os.path.join(out, "*", "result.json")))]
 if not rows:
     sys.exit("real_table: no results in " + out)
@@ -124,6 +124,29 @@ if len(modes) > 1:
             ok = [r["ate_rmse"] for r in groups.get((seq, m), []) if r["status"] == 0]
             cells.append(f"{statistics.median(ok):.4f} ({min(ok):.4f}-{max(ok):.4f})" if ok else "-")
         lines.append(f"| {seq} | " + " | ".join(cells) + " |")
+# The error the runs of one set share (voom eval with every run's trajectory): when it is most
+# of each run's ATE, the perturbations barely move the error and a change that helps every run
+# alike shows in the shared part, one that steadies the runs in the own part.
+shared = ["", "Error shared by the runs of each set (`voom eval --estimate RUN...`: shared = the runs' mean "
+          "residual, own = each run's deviation from it; ATE^2 ~ shared^2 + own^2):", "",
+          "| sequence | mode | runs | ATE median m | shared m | own m |", "|---" * 6 + "|"]
+for (seq, mode) in sorted(groups, key=lambda k: (k[0], order.index(k[1]) if k[1] in order else 99)):
+    ok = [r for r in groups[(seq, mode)] if r["status"] == 0 and r.get("sequence_dir")]
+    runs = [os.path.join(out, f"{seq}__{mode}__{r['perturbation']}", "run", "trajectory.txt") for r in ok]
+    runs = [t for t in runs if os.path.isfile(t)]
+    if len(runs) < 2:
+        continue
+    gt = os.path.join(ok[0]["sequence_dir"], "groundtruth.txt")
+    p = subprocess.run([voom, "eval", "--groundtruth", gt, "--estimate", *runs, "--no-rpe", "--json"],
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        shared.append(f"| {seq} | {mode} | {len(runs)} | - | - | - |")
+        continue
+    s = json.loads(p.stdout)["shared"]
+    shared.append(f"| {seq} | {mode} | {len(runs)} | {statistics.median(s['run_rmse']):.4f} "
+                  f"| {s['shared_rmse']:.4f} | {s['own_rmse']:.4f} |")
+if len(shared) > 5:
+    lines += shared
 detail = ["", "Per run (ATE m):", ""]
 def natural(label):
     k, _, v = label.partition("=")

@@ -30,7 +30,8 @@ namespace voom::cli {
 namespace {
 
 struct EvalArgs {
-  std::string groundtruth, estimate;
+  std::string groundtruth;
+  std::vector<std::string> estimates;  // several: runs of one sequence, with the error they share
   std::string align = "se3";
   double max_dt = 0.02;
   double offset = 0.0;
@@ -45,15 +46,60 @@ struct EvalArgs {
   bool json = false;
 };
 
+// ATE (and RPE unless --no-rpe) of one estimate: the report's fields, the text, the alignment.
+struct TrajectoryReport {
+  nlohmann::json json;
+  std::string text;
+  Sim3Alignment gt_from_est;
+};
+
+TrajectoryReport EvaluateTrajectory(const EvalArgs& args, const std::vector<StampedPose>& gt, const std::string& path,
+                                    const RpeOptions& rpe_delta, std::vector<StampedPose>* poses) {
+  const AlignmentMode mode = ParseAlignmentMode(args.align);
+  FinishPendingOutputs(path);  // a run killed while swapping its outputs in is finished first
+  *poses = ReadTumTrajectory(path);
+  if (poses->empty()) throw InputError(path + ": no poses in the estimated trajectory");
+  AteOptions ate_options;
+  ate_options.max_dt = args.max_dt;
+  ate_options.offset = args.offset;
+  ate_options.align = mode;
+  const AteResult ate = ComputeAte(gt, *poses, ate_options);
+  TrajectoryReport out;
+  out.gt_from_est = ate.gt_from_est;
+  out.json["align"] = AlignmentModeName(mode);
+  out.json["ate"] = AteToJson(ate);
+  out.text = FormatAte(ate, mode);
+  if (!args.no_rpe) {
+    RpeOptions rpe_options = rpe_delta;
+    rpe_options.offset = args.offset;
+    // Under Sim(3) the estimate's scale is unknown: its relative motions are rescaled by
+    // the ATE scale, as evaluate_rpe.py --scale would.
+    rpe_options.scale = ate.gt_from_est.scale;
+    RpeResult rpe;
+    try {
+      rpe = ComputeRpe(gt, *poses, rpe_options);
+    } catch (const InputError& e) {
+      throw InputError(path + ": " + e.what() + " (a shorter --rpe-delta or --no-rpe avoids this)");
+    }
+    out.json["rpe"] = RpeToJson(rpe);
+    out.text += FormatRpe(rpe);
+  }
+  return out;
+}
+
 int RunEval(const EvalArgs& args) {
-  const bool trajectory = !args.groundtruth.empty() || !args.estimate.empty();
+  const bool trajectory = !args.groundtruth.empty() || !args.estimates.empty();
   const bool objects = !args.objects_gt.empty() || !args.objects.empty();
+  const bool several = args.estimates.size() > 1;
   if (!trajectory && !objects)
     throw InputError("voom eval: give --groundtruth and --estimate, or --objects-gt and --objects (or both)");
-  if (trajectory && (args.groundtruth.empty() || args.estimate.empty()))
+  if (trajectory && (args.groundtruth.empty() || args.estimates.empty()))
     throw InputError("voom eval: --groundtruth and --estimate go together");
   if (objects && (args.objects_gt.empty() || args.objects.empty()))
     throw InputError("voom eval: --objects-gt and --objects go together");
+  if (several && (objects || !args.write_alignment.empty()))
+    throw InputError("voom eval: --objects and --write-alignment take one --estimate, got " +
+                     std::to_string(args.estimates.size()));
   if (!(args.max_dt > 0)) throw InputError("voom eval: --max-dt must be positive");
   if (!args.transform.empty() && args.no_align) throw InputError("voom eval: --transform and --no-align exclude each other");
   if (objects && !trajectory && args.transform.empty() && !args.no_align)
@@ -70,44 +116,50 @@ int RunEval(const EvalArgs& args) {
   // the estimated objects are brought into the ground-truth frame by the ATE alignment.
   std::optional<Sim3Alignment> gt_from_est;
   if (trajectory) {
+    // Parse the alignment and the delta before reading files so a typo fails fast.
     const AlignmentMode mode = ParseAlignmentMode(args.align);
-    // Parse the delta before reading files so a typo fails fast.
-    RpeOptions rpe_options;
-    if (!args.no_rpe) rpe_options = ParseRpeDelta(args.rpe_delta);
-    FinishPendingOutputs(args.estimate);  // a run killed while swapping its outputs in is finished first
+    RpeOptions rpe_delta;
+    if (!args.no_rpe) rpe_delta = ParseRpeDelta(args.rpe_delta);
     const auto gt = ReadTumTrajectory(args.groundtruth);
-    const auto est = ReadTumTrajectory(args.estimate);
     if (gt.empty()) throw InputError(args.groundtruth + ": no poses in the ground-truth trajectory");
-    if (est.empty()) throw InputError(args.estimate + ": no poses in the estimated trajectory");
-    AteOptions ate_options;
-    ate_options.max_dt = args.max_dt;
-    ate_options.offset = args.offset;
-    ate_options.align = mode;
-    const AteResult ate = ComputeAte(gt, est, ate_options);
-    gt_from_est = ate.gt_from_est;
+    std::vector<std::vector<StampedPose>> runs(args.estimates.size());
+    for (size_t k = 0; k < args.estimates.size(); ++k) {
+      const std::string& path = args.estimates[k];
+      TrajectoryReport one = EvaluateTrajectory(args, gt, path, rpe_delta, &runs[k]);
+      if (!several) {
+        gt_from_est = one.gt_from_est;
+        report.update(one.json);
+        text += one.text;
+        continue;
+      }
+      one.json["estimate"] = path;
+      report["runs"].push_back(one.json);
+      text += "run " + std::to_string(k + 1) + ": " + path + "\n" + one.text;
+    }
+    if (several) {
+      AteOptions ate_options;
+      ate_options.max_dt = args.max_dt;
+      ate_options.offset = args.offset;
+      ate_options.align = mode;
+      const SharedErrorResult shared = ComputeSharedError(gt, runs, ate_options);
+      report["shared"] = {{"runs", shared.runs},
+                          {"stamps", shared.stamps},
+                          {"run_rmse", shared.run_rmse},
+                          {"shared_rmse", shared.shared_rmse},
+                          {"own_rmse", shared.own_rmse}};
+      char line[256];
+      std::snprintf(line, sizeof line,
+                    "shared error of the %zu runs (over the %zu ground-truth stamps all of them associate with):\n"
+                    "  shared_rmse %f m\n  own_rmse %f m\n",
+                    shared.runs, shared.stamps, shared.shared_rmse, shared.own_rmse);
+      text += line;
+    }
     if (!args.write_alignment.empty()) {
-      WriteTransformFile(args.write_alignment, ate.gt_from_est,
+      WriteTransformFile(args.write_alignment, *gt_from_est,
                          "gt_from_est of voom eval (" + std::string(AlignmentModeName(mode)) + " ATE alignment of " +
-                             args.estimate + " to " + args.groundtruth + ")");
+                             args.estimates.front() + " to " + args.groundtruth + ")");
       text += "alignment gt_from_est written to " + args.write_alignment + "\n";
       report["alignment_file"] = args.write_alignment;
-    }
-    report["align"] = AlignmentModeName(mode);
-    report["ate"] = AteToJson(ate);
-    text += FormatAte(ate, mode);
-    if (!args.no_rpe) {
-      rpe_options.offset = args.offset;
-      // Under Sim(3) the estimate's scale is unknown: its relative motions are rescaled by
-      // the ATE scale, as evaluate_rpe.py --scale would.
-      rpe_options.scale = ate.gt_from_est.scale;
-      RpeResult rpe;
-      try {
-        rpe = ComputeRpe(gt, est, rpe_options);
-      } catch (const InputError& e) {
-        throw InputError(std::string(e.what()) + " (a shorter --rpe-delta or --no-rpe avoids this)");
-      }
-      report["rpe"] = RpeToJson(rpe);
-      text += FormatRpe(rpe);
     }
   }
   if (objects) {
@@ -159,7 +211,9 @@ void AddEvalCommand(CLI::App& app, CommandAction& action) {
       "eval",
       "Evaluate a trajectory (ATE / RPE, as the TUM RGB-D benchmark tools) and/or an object map (3D IoU matching)");
   sub->add_option("--groundtruth", args->groundtruth, "ground-truth trajectory (TUM: t tx ty tz qx qy qz qw)");
-  sub->add_option("--estimate", args->estimate, "estimated trajectory (TUM format)");
+  sub->add_option("--estimate", args->estimates,
+                  "estimated trajectory (TUM format); several: runs of one sequence (e.g. a perturbation set), each "
+                  "evaluated, then the error they share and each run's own");
   sub->add_option("--align", args->align, "ATE alignment: se3 (rotation + translation) or sim3 (+ scale; RPE then uses that scale)")
       ->capture_default_str();
   sub->add_option("--max-dt", args->max_dt, "maximum timestamp difference for association (s)")

@@ -146,11 +146,56 @@ AteResult ComputeAte(const std::vector<StampedPose>& groundtruth, const std::vec
   }
   std::vector<double> errors;
   for (size_t k = 0; k < matches.size(); ++k) {
-    const double e = (result.gt_from_est.Apply(est_xyz[k]) - gt_xyz[k]).norm();
-    errors.push_back(e);
-    result.pairs.push_back({gt.stamps[matches[k].first], est.stamps[matches[k].second], e});
+    const Eigen::Vector3d residual = result.gt_from_est.Apply(est_xyz[k]) - gt_xyz[k];
+    errors.push_back(residual.norm());
+    result.pairs.push_back({gt.stamps[matches[k].first], est.stamps[matches[k].second], residual.norm(), residual});
   }
   result.stats = ComputeErrorStats(errors);
+  return result;
+}
+
+SharedErrorResult ComputeSharedError(const std::vector<StampedPose>& groundtruth,
+                                     const std::vector<std::vector<StampedPose>>& estimates,
+                                     const AteOptions& options) {
+  const size_t runs = estimates.size();
+  if (runs < 2) throw InputError("shared error: needs at least 2 runs, got " + std::to_string(runs));
+  // Per ground-truth stamp: the runs' residuals, in run order.
+  std::map<double, std::vector<Eigen::Vector3d>> by_stamp;
+  for (size_t k = 0; k < runs; ++k) {
+    AteResult ate;
+    try {
+      ate = ComputeAte(groundtruth, estimates[k], options);
+    } catch (const InputError& e) {
+      throw InputError("shared error, run " + std::to_string(k + 1) + ": " + e.what());
+    }
+    for (const AtePair& pair : ate.pairs) {
+      auto& residuals = by_stamp[pair.gt_time];
+      if (residuals.size() == k) residuals.push_back(pair.residual);  // each run once per stamp
+    }
+  }
+  SharedErrorResult result;
+  result.runs = runs;
+  result.run_rmse.assign(runs, 0.0);
+  double mean_sq = 0, deviation_sq = 0;
+  for (const auto& [stamp, residuals] : by_stamp) {
+    if (residuals.size() != runs) continue;
+    ++result.stamps;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& r : residuals) mean += r / double(runs);
+    mean_sq += mean.squaredNorm();
+    for (size_t k = 0; k < runs; ++k) {
+      deviation_sq += (residuals[k] - mean).squaredNorm();
+      result.run_rmse[k] += residuals[k].squaredNorm();
+    }
+  }
+  if (result.stamps < 2)
+    throw InputError("shared error: only " + std::to_string(result.stamps) +
+                     " ground-truth stamps are common to all runs (need at least 2): are they runs of one sequence?");
+  const double n = double(result.stamps), K = double(runs);
+  for (double& rmse : result.run_rmse) rmse = std::sqrt(rmse / n);
+  const double own_sq = deviation_sq / (n * (K - 1));
+  result.own_rmse = std::sqrt(own_sq);
+  result.shared_rmse = std::sqrt(std::max(0.0, mean_sq / n - own_sq / K));
   return result;
 }
 

@@ -429,6 +429,21 @@ std::vector<Example> SyntheticExamples() {
          ASSERT_EQ(m.size(), 16u);
          EXPECT_EQ(std::vector<double>(m.begin() + 12, m.end()), (std::vector<double>{0, 0, 0, 1}));
        }},
+      {"voom eval --groundtruth GT --estimate out/synth/trajectory.txt out/live/trajectory.txt --no-rpe", "",
+       [](const Workspace& ws, const test::CommandResult& r) {
+         // Each run's ATE, then the error the two share over the stamps both have (out/live
+         // holds the first frames only).
+         EXPECT_NE(r.output.find("run 1: out/synth/trajectory.txt"), std::string::npos) << r.output;
+         EXPECT_NE(r.output.find("run 2: out/live/trajectory.txt"), std::string::npos) << r.output;
+         const auto j = EvalJson(ws, "--groundtruth tmp/synth/groundtruth.txt --estimate out/synth/trajectory.txt "
+                                     "out/live/trajectory.txt --no-rpe");
+         const auto live = ReadTumTrajectory(ws.Path("out/live/trajectory.txt"));
+         EXPECT_EQ(j["shared"]["stamps"].get<size_t>(), live.size());
+         EXPECT_EQ(j["runs"].size(), 2u);
+         EXPECT_NEAR(Figure(r.output, R"(shared_rmse\s+([0-9.]+) m)"), j["shared"]["shared_rmse"].get<double>(), 1e-6);
+         EXPECT_LE(j["shared"]["shared_rmse"].get<double>(),
+                   std::max(j["shared"]["run_rmse"][0].get<double>(), j["shared"]["run_rmse"][1].get<double>()));
+       }},
       {"voom eval --objects-gt GT_OBJECTS --objects OBJECTS --transform gt_from_est.txt", "",
        [](const Workspace& ws, const test::CommandResult& r) {
          // The trajectory's alignment given as a file: the trajectory-aligned figures again.

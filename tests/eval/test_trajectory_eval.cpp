@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -412,6 +413,116 @@ TEST(EvalCli, NoRpeAndFramesDelta) {
   EXPECT_EQ(frames.at("rpe").at("unit"), "f");
   EXPECT_DOUBLE_EQ(frames.at("rpe").at("delta").get<double>(), 30);
   EXPECT_EQ(frames.at("rpe").at("pairs").get<int>(), static_cast<int>(gt.size()) - 31);
+}
+
+
+// ---------------------------------------------------------------------------------------
+// The error several runs share.
+
+// K runs of one trajectory: a common error pattern c(t) plus each run's own independent noise
+// (sigma per axis), each run in its own world frame.
+struct SharedErrorCase {
+  std::vector<StampedPose> gt, common_only;
+  std::vector<std::vector<StampedPose>> runs;
+};
+SharedErrorCase MakeSharedErrorCase(size_t runs, double sigma) {
+  SharedErrorCase c;
+  c.gt = SyntheticTrajectory(30, 10);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, sigma);
+  auto with_error = [&](bool own, size_t k) {
+    std::vector<StampedPose> est;
+    for (const auto& p : c.gt) {
+      const double t = p.timestamp - c.gt.front().timestamp;
+      Eigen::Vector3d e(0.008 * std::sin(1.3 * t), 0.006 * std::cos(0.9 * t), 0.004 * std::sin(2.1 * t + 1));
+      if (own) e += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      est.push_back({p.timestamp + 0.003, Rigid3(p.world_from_cam.rotation(), p.world_from_cam.translation() + e)});
+    }
+    const Eigen::Quaterniond rotation(Eigen::AngleAxisd(0.3 + 0.5 * double(k), Eigen::Vector3d(1, -2, 0.5 + double(k)).normalized()));
+    return TransformTrajectory(est, rotation, Eigen::Vector3d(0.1 * double(k), -1.0, 2.0), 1.0);
+  };
+  c.common_only = with_error(false, 0);
+  for (size_t k = 0; k < runs; ++k) c.runs.push_back(with_error(true, k + 1));
+  return c;
+}
+
+TEST(SharedError, SplitsACommonPatternFromEachRunsOwnNoise) {
+  const double sigma = 0.004;
+  const SharedErrorCase c = MakeSharedErrorCase(8, sigma);
+  // What the runs share: the ATE of the common pattern alone (after its own alignment).
+  const double common = ComputeAte(c.gt, c.common_only).stats.rmse;
+  ASSERT_GT(common, 0.004);
+  const SharedErrorResult r = ComputeSharedError(c.gt, c.runs);
+  EXPECT_EQ(r.runs, 8u);
+  EXPECT_EQ(r.stamps, c.gt.size());
+  EXPECT_NEAR(r.shared_rmse, common, 0.05 * common);
+  // A run's own error: sigma per axis (the alignment takes 6 of the 3N degrees of freedom).
+  EXPECT_NEAR(r.own_rmse, std::sqrt(3.0) * sigma, 0.05 * std::sqrt(3.0) * sigma);
+  ASSERT_EQ(r.run_rmse.size(), 8u);
+  for (size_t k = 0; k < r.run_rmse.size(); ++k) {
+    EXPECT_NEAR(r.run_rmse[k], ComputeAte(c.gt, c.runs[k]).stats.rmse, 1e-12);
+    // ATE^2 ~ shared^2 + own^2.
+    EXPECT_NEAR(r.run_rmse[k], std::hypot(r.shared_rmse, r.own_rmse), 0.1 * r.run_rmse[k]);
+  }
+}
+
+TEST(SharedError, IdenticalRunsShareAllTheirErrorAndIndependentOnesNone) {
+  const SharedErrorCase c = MakeSharedErrorCase(3, 0.004);
+  const SharedErrorResult same = ComputeSharedError(c.gt, {c.common_only, c.common_only, c.common_only});
+  EXPECT_NEAR(same.shared_rmse, ComputeAte(c.gt, c.common_only).stats.rmse, 1e-12);
+  EXPECT_NEAR(same.own_rmse, 0.0, 1e-12);
+  // Pure noise about the truth: nothing shared beyond what 3 runs' average leaves by chance.
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.005);
+  std::vector<std::vector<StampedPose>> independent(6);
+  for (auto& run : independent)
+    for (const auto& p : c.gt)
+      run.push_back({p.timestamp, Rigid3(p.world_from_cam.rotation(),
+                                         p.world_from_cam.translation() + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)))});
+  const SharedErrorResult none = ComputeSharedError(c.gt, independent);
+  EXPECT_LT(none.shared_rmse, 0.15 * none.own_rmse);
+  EXPECT_NEAR(none.own_rmse, std::sqrt(3.0) * 0.005, 0.05 * std::sqrt(3.0) * 0.005);
+}
+
+TEST(SharedError, OnlyTheStampsEveryRunHasCountAndBadInputIsAnError) {
+  SharedErrorCase c = MakeSharedErrorCase(3, 0.002);
+  c.runs[1].erase(c.runs[1].begin(), c.runs[1].begin() + 50);  // the second run starts later
+  const SharedErrorResult r = ComputeSharedError(c.gt, c.runs);
+  EXPECT_EQ(r.stamps, c.gt.size() - 50);
+  EXPECT_THROW(ComputeSharedError(c.gt, {c.runs[0]}), InputError);
+  std::vector<StampedPose> elsewhere = c.runs[2];
+  for (auto& p : elsewhere) p.timestamp += 1000;  // another sequence's stamps
+  EXPECT_THROW(ComputeSharedError(c.gt, {c.runs[0], elsewhere}), InputError);
+}
+
+TEST(EvalCli, SeveralEstimatesReportEachRunAndTheSharedError) {
+  const std::string dir = test::TempDir("shared");
+  const SharedErrorCase c = MakeSharedErrorCase(3, 0.003);
+  WriteTumTrajectory(dir + "/gt.txt", c.gt);
+  std::string estimates;
+  for (size_t k = 0; k < c.runs.size(); ++k) {
+    WriteTumTrajectory(dir + "/run" + std::to_string(k) + ".txt", c.runs[k]);
+    estimates += " '" + dir + "/run" + std::to_string(k) + ".txt'";
+  }
+  const std::string args = "--groundtruth '" + dir + "/gt.txt' --estimate" + estimates + " --no-rpe";
+  const json j = RunEvalJson(args);
+  ASSERT_EQ(j.at("runs").size(), 3u);
+  const SharedErrorResult expected = ComputeSharedError(c.gt, c.runs);
+  for (size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(j.at("runs")[k].at("estimate"), dir + "/run" + std::to_string(k) + ".txt");
+    EXPECT_NEAR(j.at("runs")[k].at("ate").at("rmse").get<double>(), expected.run_rmse[k], 1e-6);  // 9 digits in the files
+  }
+  EXPECT_NEAR(j.at("shared").at("shared_rmse").get<double>(), expected.shared_rmse, 1e-6);
+  EXPECT_NEAR(j.at("shared").at("own_rmse").get<double>(), expected.own_rmse, 1e-6);
+  EXPECT_EQ(j.at("shared").at("stamps").get<size_t>(), c.gt.size());
+  const auto text = test::RunVoom("eval " + args);
+  EXPECT_EQ(text.exit_code, 0) << text.output;
+  EXPECT_NE(text.output.find("shared_rmse"), std::string::npos) << text.output;
+  EXPECT_NE(text.output.find("run 3: "), std::string::npos) << text.output;
+  // One estimate only where one alignment is meant.
+  const auto objects = test::RunVoom("eval " + args + " --objects-gt '" + dir + "/a.json' --objects '" + dir + "/b.json'");
+  EXPECT_NE(objects.exit_code, 0);
+  EXPECT_NE(objects.output.find("one --estimate"), std::string::npos) << objects.output;
 }
 
 }  // namespace

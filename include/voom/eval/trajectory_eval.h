@@ -61,7 +61,8 @@ struct AteOptions {
 
 struct AtePair {
   double gt_time = 0, est_time = 0;
-  double error = 0;  // |gt position - aligned estimated position| (m)
+  double error = 0;                                   // |gt position - aligned estimated position| (m)
+  Eigen::Vector3d residual = Eigen::Vector3d::Zero();  // aligned estimated position - gt position (m)
 };
 
 struct AteResult {
@@ -75,6 +76,29 @@ struct AteResult {
 // Throws InputError when fewer than 2 pairs associate (as evaluate_ate.py refuses).
 AteResult ComputeAte(const std::vector<StampedPose>& groundtruth, const std::vector<StampedPose>& estimate,
                      const AteOptions& options = {});
+
+// ---------------------------------------------------------------------------------------
+// The error several runs of one sequence share (e.g. one method under a perturbation set).
+// Each run is aligned to the ground truth on its own (ComputeAte). At the ground-truth stamps
+// every run associates with, the runs' residuals r_k(t) (aligned estimate - truth) split into
+// their mean m(t) and each run's deviation d_k(t) = r_k(t) - m(t). With K runs whose own errors
+// are independent:
+//   own_rmse    = sqrt(mean_t sum_k |d_k|^2 / (K - 1))   (a run's own error; ddof 1)
+//   shared_rmse = sqrt(max(0, mean_t |m|^2 - own_rmse^2 / K))   (the mean keeps 1/K of it)
+// so that a run's ATE^2 ~ shared^2 + own^2. When the shared part is most of every run's ATE,
+// what the runs differ in barely moves the error: the rest comes from what they have in
+// common (the sensor and its calibration, the ground truth, the method's own bias).
+struct SharedErrorResult {
+  size_t runs = 0;
+  size_t stamps = 0;             // ground-truth stamps every run associates with
+  std::vector<double> run_rmse;  // each run's ATE RMSE over those stamps
+  double shared_rmse = 0, own_rmse = 0;
+};
+// Needs at least 2 runs; throws InputError otherwise, when a run does not associate
+// (ComputeAte) or when fewer than 2 stamps are common to all runs.
+SharedErrorResult ComputeSharedError(const std::vector<StampedPose>& groundtruth,
+                                     const std::vector<std::vector<StampedPose>>& estimates,
+                                     const AteOptions& options = {});
 
 // ---------------------------------------------------------------------------------------
 // Relative pose error.
