@@ -37,7 +37,7 @@ def read_rows(path):
         return [line.split() for line in f if line.strip() and not line.startswith("#")]
 
 
-def alignment(voom, centres, truth_path, frames):
+def alignment(voom, truth_path, frames):
     """gt_from_est (3x4 rows) of the tracked centres of `frames`, by voom eval."""
     with tempfile.TemporaryDirectory() as tmp:
         est, out = os.path.join(tmp, "tracked.txt"), os.path.join(tmp, "gt_from_est.txt")
@@ -98,7 +98,7 @@ def main():
     first = [(stamps[i], tracked[i]) for i in sorted(tracked) if i < a.align_frames and true_position(i) is not None]
     if len(first) < 3:
         sys.exit(f"coupling_events: fewer than 3 tracked frames among the first {a.align_frames} have ground truth")
-    T = alignment(a.voom, tracked, os.path.join(a.sequence_dir, "groundtruth.txt"), first)
+    T = alignment(a.voom, os.path.join(a.sequence_dir, "groundtruth.txt"), first)
 
     def error(frame):
         c, g = tracked.get(frame), true_position(frame)

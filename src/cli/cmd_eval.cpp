@@ -46,6 +46,14 @@ struct EvalArgs {
   bool json = false;
 };
 
+AteOptions AteOptionsOf(const EvalArgs& args) {
+  AteOptions options;
+  options.max_dt = args.max_dt;
+  options.offset = args.offset;
+  options.align = ParseAlignmentMode(args.align);
+  return options;
+}
+
 // ATE (and RPE unless --no-rpe) of one estimate: the report's fields, the text, the alignment.
 struct TrajectoryReport {
   nlohmann::json json;
@@ -59,11 +67,7 @@ TrajectoryReport EvaluateTrajectory(const EvalArgs& args, const std::vector<Stam
   FinishPendingOutputs(path);  // a run killed while swapping its outputs in is finished first
   *poses = ReadTumTrajectory(path);
   if (poses->empty()) throw InputError(path + ": no poses in the estimated trajectory");
-  AteOptions ate_options;
-  ate_options.max_dt = args.max_dt;
-  ate_options.offset = args.offset;
-  ate_options.align = mode;
-  const AteResult ate = ComputeAte(gt, *poses, ate_options);
+  const AteResult ate = ComputeAte(gt, *poses, AteOptionsOf(args));
   TrajectoryReport out;
   out.gt_from_est = ate.gt_from_est;
   out.json["align"] = AlignmentModeName(mode);
@@ -137,11 +141,7 @@ int RunEval(const EvalArgs& args) {
       text += "run " + std::to_string(k + 1) + ": " + path + "\n" + one.text;
     }
     if (several) {
-      AteOptions ate_options;
-      ate_options.max_dt = args.max_dt;
-      ate_options.offset = args.offset;
-      ate_options.align = mode;
-      const SharedErrorResult shared = ComputeSharedError(gt, runs, ate_options);
+      const SharedErrorResult shared = ComputeSharedError(gt, runs, AteOptionsOf(args));
       report["shared"] = {{"runs", shared.runs},
                           {"stamps", shared.stamps},
                           {"run_rmse", shared.run_rmse},
