@@ -11,6 +11,7 @@
 
 #include "voom/features/orb_matcher.h"
 #include "voom/mapping/local_ba.h"
+#include "voom/mapping/projection_fusion.h"
 
 namespace voom {
 
@@ -36,6 +37,12 @@ LocalMapper::LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer
     : config_(config), pinhole_(config.camera.Undistorted()),
       intrinsics_(ProjectionIntrinsics::From(config.camera, config.bf, config.tracking.disparity_sigma)), map_(map), timer_(timer),
       schedule_(schedule), sequential_(schedule == MapperSchedule::kInline) {
+  fusion_params_.camera = pinhole_;
+  fusion_params_.intrinsics = intrinsics_;
+  fusion_params_.chi2_mono = config_.tracking.chi2_mono;
+  fusion_params_.chi2_stereo = config_.tracking.chi2_stereo;
+  fusion_params_.max_descriptor_distance = config_.tracking.match_threshold_low;
+  fusion_params_.radius = kFuseRadius;
   if (!sequential_) thread_ = std::thread([this] { Loop(); });
 }
 
@@ -348,7 +355,7 @@ void LocalMapper::CreateNewPoints(Keyframe* keyframe) {
         const Eigen::Vector3d pc = cam_from_world * x_world;
         if (pc.z() <= 0) return false;
         const Eigen::Vector2d uv = pinhole_.ProjectUndistorted(pc);
-        return WithinChi2(f, size_t(index), uv.x(), uv.y(), uv.x() - config_.bf / pc.z());
+        return WithinFusionChi2(f, size_t(index), uv.x(), uv.y(), uv.x() - config_.bf / pc.z(), fusion_params_);
       };
       if (!consistent(cam1_from_world, f1, i1) || !consistent(cam2_from_world, f2, i2)) continue;
       const double d1 = (x_world - center1).norm(), d2 = (x_world - center2).norm();
@@ -378,66 +385,10 @@ void LocalMapper::CreateNewPoints(Keyframe* keyframe) {
   }
 }
 
-template <typename T>
-bool LocalMapper::WithinChi2(const FrameFeatures& f, size_t index, T u, T v, T u_right) const {
-  const cv::KeyPoint& kp = f.keypoints_undistorted[index];
-  const double sigma2 = f.scales.level_sigma2[size_t(kp.octave)];
-  const T du = u - T(kp.pt.x), dv = v - T(kp.pt.y);
-  double e2 = du * du + dv * dv;
-  if (!f.HasDepth(index)) return e2 <= config_.tracking.chi2_mono * sigma2;
-  const double ur_error = intrinsics_.disparity_weight * (u_right - T(f.u_right[index]));
-  e2 += ur_error * ur_error;
-  return e2 <= config_.tracking.chi2_stereo * sigma2;
-}
-
 int LocalMapper::Fuse(Keyframe* keyframe, const std::vector<MapPoint*>& points, float radius) {
-  const FrameFeatures& f = keyframe->features;
-  const Rigid3 cam_from_world = keyframe->cam_from_world;
-  const Eigen::Vector3d center = keyframe->CameraCenter();
-  std::vector<int> window;
-  int fused = 0;
-  for (MapPoint* p : points) {
-    if (!p || p->bad || p->IndexIn(keyframe) >= 0) continue;
-    const Eigen::Vector3d pc = cam_from_world * p->position;
-    if (pc.z() <= 0) continue;
-    const Eigen::Vector2d uv = pinhole_.ProjectUndistorted(pc);
-    const float u = float(uv.x()), v = float(uv.y());
-    if (!f.bounds.Contains(u, v)) continue;
-    const float ur = float(u - config_.bf / pc.z());
-    const Eigen::Vector3d ray = p->position - center;
-    const float distance = float(ray.norm());
-    if (distance < p->MinDistanceInvariance() || distance > p->MaxDistanceInvariance()) continue;
-    if (ray.dot(p->normal) < 0.5 * distance) continue;
-    const int level = p->PredictScale(distance, f.scales);
-    const float r = radius * f.scales.scale_factors[size_t(level)];
-    f.FeaturesInArea(u, v, r, -1, -1, &window);
-    int best_distance = 256, best_index = -1;
-    for (int idx : window) {
-      const cv::KeyPoint& kp = f.keypoints_undistorted[size_t(idx)];
-      if (kp.octave < level - 1 || kp.octave > level) continue;
-      if (!WithinChi2(f, size_t(idx), u, v, ur)) continue;
-      const int d = HammingDistance(p->descriptor, f.descriptors[size_t(idx)]);
-      if (d < best_distance) {
-        best_distance = d;
-        best_index = idx;
-      }
-    }
-    if (best_index < 0 || best_distance > config_.tracking.match_threshold_low) continue;
-    MapPoint* existing = keyframe->points[size_t(best_index)];
-    if (existing && !existing->bad) {
-      // Keep the better observed of the two.
-      if (existing->observations.size() > p->observations.size()) {
-        map_.ReplacePoint(p, existing);
-      } else {
-        map_.ReplacePoint(existing, p);
-      }
-    } else {
-      p->AddObservation(keyframe, best_index);
-      keyframe->AddPoint(p, best_index);
-    }
-    ++fused;
-  }
-  return fused;
+  ProjectionFusionParams params = fusion_params_;
+  params.radius = radius;
+  return FuseByProjection(map_, keyframe, points, params);
 }
 
 void LocalMapper::FuseWithNeighbours(Keyframe* keyframe) {
@@ -487,6 +438,13 @@ void LocalMapper::FuseObjectPoints(Keyframe* keyframe) {
                 keyframe->id, result.matches, result.inliers, result.added, result.merged);
   if (result.corrected_keyframes > 0) {
     object_fusion_stats_.corrections_mm.push_back(1000 * result.correction_shift);
+    if (config_.mapping.fuse_corrected_window) {
+      const int merged = FuseCorrectedWindow(map_, keyframe, result.newest_old_keyframe,
+                                             size_t(config_.mapping.covisible_keyframes), kFusionSecondNeighbours,
+                                             fusion_params_);
+      object_fusion_stats_.window_fused += size_t(merged);
+      spdlog::debug("keyframe {}: corrected window fused with the old map: {} points", keyframe->id, merged);
+    }
     spdlog::debug("keyframe {}: drift {:.1f} mm, {:.2f} deg corrected on the {} keyframes after keyframe {} ({} points)",
                   keyframe->id, 1000 * result.correction_shift, result.correction_angle * 180 / M_PI,
                   result.corrected_keyframes, result.newest_old_keyframe, result.corrected_points);

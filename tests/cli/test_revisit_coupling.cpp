@@ -169,6 +169,10 @@ TEST(RevisitCoupling, ObjectGuidedFusionInMappingCorrectsTheDriftOfTheRevisit) {
   EXPECT_GE(stats["object_fusion"]["drift_corrections"].get<int>(), 1);
   EXPECT_GT(stats["object_fusion"]["drift_correction_max_mm"].get<double>(), 20.0);
   EXPECT_GT(stats["object_fusion"]["points"].get<int>(), 15);
+  // The corrected window's copies of the desk merge into the old desk points.
+  std::printf("[revisit] objects in mapping: %d points of the corrected windows fused with the old map\n",
+              stats["object_fusion"]["corrected_window_fused"].get<int>());
+  EXPECT_GT(stats["object_fusion"]["corrected_window_fused"].get<int>(), 15);
   EXPECT_EQ(stats["guided"]["matches"].get<int>(), 0);
   // Objects off: mapped, never touching the points.
   const auto off = ReadJson(points_only + "/stats.json");

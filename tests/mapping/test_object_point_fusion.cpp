@@ -16,6 +16,7 @@
 #include "voom/features/orb_extractor.h"
 #include "voom/map/map.h"
 #include "voom/mapping/object_point_fusion.h"
+#include "voom/mapping/projection_fusion.h"
 
 namespace voom {
 namespace {
@@ -54,6 +55,12 @@ Descriptor FlipBits(Descriptor d, int bits, std::mt19937& rng) {
   return d;
 }
 
+// A 640 x 480 image's bounds and keypoint grid, for the projection searches.
+void SetGrid(FrameFeatures& f) {
+  f.bounds = ImageBounds{0, 640, 0, 480};
+  f.grid = FeatureGrid(f.bounds, f.keypoints_undistorted);
+}
+
 // Features of a view of `points` (world) from `cam_from_world_true`, one keypoint each,
 // plus `extra` keypoints appended later by the caller.
 FrameFeatures View(const std::vector<Eigen::Vector3d>& points, const std::vector<Descriptor>& descriptors,
@@ -70,6 +77,7 @@ FrameFeatures View(const std::vector<Eigen::Vector3d>& points, const std::vector
     f.depth.push_back(float(pc.z()));
     f.u_right.push_back(float(uv.x() - 40.0 / pc.z()));
   }
+  SetGrid(f);
   return f;
 }
 
@@ -82,6 +90,7 @@ struct Scene {
   Keyframe* recent_kf = nullptr;
   Keyframe* new_kf = nullptr;
   std::vector<MapPoint*> old_points, duplicates, recent_only;
+  std::vector<MapPoint*> copies;  // recent copies of old points only the recent keyframe holds
   std::vector<Eigen::Vector3d> recent_only_true;
   ObjectPointCandidates set;
 };
@@ -89,7 +98,9 @@ struct Scene {
 // Old keyframe at the identity sees the object (points ~1.5 m ahead). The recent map is
 // drifted by `drift`: the recent and the new keyframe carry poses in the drifted world, and the
 // recent points (duplicates of old ones, and points of their own) sit at drifted positions.
-void Build(Scene& s, const Rigid3& drift, uint32_t seed, int keyframes_after_recent = 0) {
+// With `recent_copies` the recent keyframe also holds drifted copies of the other old points
+// (kDuplicated..kOld-1), which the new keyframe does not hold.
+void Build(Scene& s, const Rigid3& drift, uint32_t seed, int keyframes_after_recent = 0, bool recent_copies = false) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-0.25, 0.25);
   s.drift = drift;
@@ -124,6 +135,11 @@ void Build(Scene& s, const Rigid3& drift, uint32_t seed, int keyframes_after_rec
   std::vector<Descriptor> recent_descriptors(descriptors.begin(), descriptors.begin() + kDuplicated);
   recent_world.insert(recent_world.end(), own.begin(), own.end());
   recent_descriptors.insert(recent_descriptors.end(), own_descriptors.begin(), own_descriptors.end());
+  const int num_copies = recent_copies ? kOld - kDuplicated : 0;
+  for (int c = 0; c < num_copies; ++c) {
+    recent_world.push_back(world[size_t(kDuplicated + c)]);
+    recent_descriptors.push_back(FlipBits(descriptors[size_t(kDuplicated + c)], 4, rng));
+  }
   const Rigid3 true_from_drifted = drift.Inverse();
   s.recent_kf = s.map.AddKeyframe(50, 5.0, View(recent_world, recent_descriptors, s.recent_true, s.camera),
                                   s.recent_true * true_from_drifted);
@@ -148,6 +164,7 @@ void Build(Scene& s, const Rigid3& drift, uint32_t seed, int keyframes_after_rec
     f.depth.push_back(float(pc.z() + 0.3 + 0.15 * w));
     f.u_right.push_back(0);
   }
+  SetGrid(f);
   s.new_kf = s.map.AddKeyframe(60, 6.0, f, s.new_true * true_from_drifted);
   for (int i = 0; i < kDuplicated; ++i) {
     MapPoint* p = s.map.AddPoint(drift * world[size_t(i)], s.recent_kf, 50);
@@ -169,6 +186,15 @@ void Build(Scene& s, const Rigid3& drift, uint32_t seed, int keyframes_after_rec
     s.recent_only.push_back(p);
     s.recent_only_true.push_back(own[size_t(i)]);
   }
+  for (int c = 0; c < num_copies; ++c) {
+    const int index = kDuplicated + int(own.size()) + c;
+    MapPoint* p = s.map.AddPoint(drift * world[size_t(kDuplicated + c)], s.recent_kf, 50);
+    p->descriptor = recent_descriptors[size_t(index)];
+    p->AddObservation(s.recent_kf, index);
+    s.recent_kf->AddPoint(p, index);
+    s.copies.push_back(p);
+  }
+  for (MapPoint* p : s.map.Points()) p->UpdateNormalAndDepth();
   for (Keyframe* kf : {s.old_kf, s.recent_kf, s.new_kf}) kf->UpdateConnections();
   for (size_t i = 0; i < s.new_kf->features.size(); ++i)
     if (i < size_t(kOld) || i >= size_t(kOld) + own.size()) s.set.keypoint_indices.push_back(int(i));
@@ -255,6 +281,58 @@ TEST(ObjectPointFusion, MovesTheDriftedWindowOntoTheOldMapAndMergesDuplicates) {
   ExpectLinksBothWays(s.map);
   // The new keyframe is now connected to the old one through the fused points.
   EXPECT_EQ(s.new_kf->connections.count(s.old_kf), 1u);
+}
+
+ProjectionFusionParams FusionParams() {
+  ProjectionFusionParams params;
+  params.camera = Camera();
+  params.intrinsics = ProjectionIntrinsics::From(Camera(), 40.0);
+  return params;
+}
+
+TEST(ObjectPointFusion, TheCorrectedWindowsCopiesOfOldPointsMergeIntoThem) {
+  // The recent keyframe holds 15 drifted copies of old points the new keyframe does not see
+  // (tracking re-mapped the place while drifted). The correction moves them with it, next to
+  // the old points, but only the new keyframe's duplicates are merged there; the window's
+  // fusion against the old map merges the rest.
+  Scene s;
+  const Rigid3 drift(Eigen::Quaterniond(Eigen::AngleAxisd(0.035, Eigen::Vector3d(0.2, 1, 0.1).normalized())),
+                     Eigen::Vector3d(0.03, -0.01, 0.025));
+  Build(s, drift, 11, 0, true);
+  ASSERT_EQ(s.copies.size(), size_t(kOld - kDuplicated));
+  const ObjectFusionResult r = FuseObjectPoints(s.map, s.new_kf, {s.set}, s.camera, Check(), ObjectFusionOptions());
+  ASSERT_TRUE(r.accepted);
+  ASSERT_TRUE(r.drifted);
+  EXPECT_EQ(r.merged, kDuplicated);
+  for (MapPoint* p : s.copies) EXPECT_FALSE(p->bad) << "the correction alone merged copy " << p->id;
+  const size_t points_before = s.map.NumPoints();
+  const int fused = FuseCorrectedWindow(s.map, s.new_kf, r.newest_old_keyframe, 10, 5, FusionParams());
+  EXPECT_EQ(fused, kOld - kDuplicated);
+  EXPECT_EQ(s.map.NumPoints(), points_before - s.copies.size());
+  for (int c = 0; c < kOld - kDuplicated; ++c) {
+    EXPECT_TRUE(s.copies[size_t(c)]->bad);
+    // The old point now holds the copy's keypoint of the recent keyframe.
+    EXPECT_EQ(s.old_points[size_t(kDuplicated + c)]->IndexIn(s.recent_kf),
+              kDuplicated + int(s.recent_only.size()) + c);
+  }
+  for (MapPoint* p : s.recent_only) EXPECT_FALSE(p->bad);
+  EXPECT_EQ(s.recent_kf->connections.at(s.old_kf), kOld);
+  ExpectLinksBothWays(s.map);
+}
+
+TEST(ObjectPointFusion, TheWindowsFusionLeavesCopiesAWrongCorrectionLeftApart) {
+  // The same scene, but the recent keyframe sits 30 mm off after the correction (as after a
+  // wrong one): its copies project 10 px from the old points and nothing merges.
+  Scene s;
+  const Rigid3 drift(Eigen::Quaterniond(Eigen::AngleAxisd(0.035, Eigen::Vector3d(0.2, 1, 0.1).normalized())),
+                     Eigen::Vector3d(0.03, -0.01, 0.025));
+  Build(s, drift, 11, 0, true);
+  const ObjectFusionResult r = FuseObjectPoints(s.map, s.new_kf, {s.set}, s.camera, Check(), ObjectFusionOptions());
+  ASSERT_TRUE(r.drifted);
+  s.recent_kf->cam_from_world = Rigid3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.03, 0, 0)) * s.recent_kf->cam_from_world;
+  EXPECT_EQ(FuseCorrectedWindow(s.map, s.new_kf, r.newest_old_keyframe, 10, 5, FusionParams()), 0);
+  for (MapPoint* p : s.copies) EXPECT_FALSE(p->bad);
+  ExpectLinksBothWays(s.map);
 }
 
 TEST(ObjectPointFusion, WrongMatchesAloneFuseNothing) {

@@ -117,6 +117,9 @@ struct MappingOptions {
   // whichever comes first). 1 = before the very next frame. 2: the solve overlaps one frame's
   // tracking; medians and spread on the real chunks as with 1 (README, point core speed).
   int bundle_adjustment_lag = 2;
+  // Mapping.fuseCorrectedWindow: after an object-verified drift correction, fuse the corrected
+  // keyframes with the old map's points there (the two copies of the place become one).
+  int fuse_corrected_window = 1;
 
   template <class V> void Visit(V&& v) {
     v("Mapping.baIterationsFirst", ba_iterations_first, false);
@@ -124,6 +127,7 @@ struct MappingOptions {
     v("Mapping.covisibleKeyframes", covisible_keyframes, false);
     v("Mapping.keyframeRedundancy", keyframe_redundancy, false);
     v("Mapping.bundleAdjustmentLag", bundle_adjustment_lag, false);
+    v("Mapping.fuseCorrectedWindow", fuse_corrected_window, false);
   }
 };
 

@@ -29,6 +29,7 @@
 #include "voom/core/timing.h"
 #include "voom/map/map.h"
 #include "voom/mapping/object_point_fusion.h"
+#include "voom/mapping/projection_fusion.h"
 #include "voom/tracking/keyframe_sink.h"
 #include "voom/tracking/pose_optimizer.h"
 
@@ -86,6 +87,7 @@ class LocalMapper : public KeyframeSink {
     size_t keyframes = 0;                // keyframes that took old points or a correction
     size_t points = 0;                   // old points linked to them (observations added + duplicates merged)
     std::vector<double> corrections_mm;  // drift corrections, at the keyframe's camera centre
+    size_t window_fused = 0;             // corrected keyframes' points fused with the old map
   };
   const ObjectFusionStats& object_fusion_stats() const { return object_fusion_stats_; }
 
@@ -100,11 +102,6 @@ class LocalMapper : public KeyframeSink {
   void FuseObjectPoints(Keyframe* keyframe);
   // Projects `points` into `keyframe` and merges them with its points (ORB-SLAM2 Fuse).
   int Fuse(Keyframe* keyframe, const std::vector<MapPoint*>& points, float radius);
-  // Chi-square test of a projection (u, v, u_right) against keypoint `index` of `f`,
-  // stereo-style (u_right weighted as in BA) when the keypoint has depth. T is the
-  // caller's precision.
-  template <typename T>
-  bool WithinChi2(const FrameFeatures& f, size_t index, T u, T v, T u_right) const;
   // Local BA in three steps: the problem copied from the map (map locked), solved (map
   // unlocked), written back (map locked).
   struct BundleAdjustmentJob;
@@ -121,6 +118,7 @@ class LocalMapper : public KeyframeSink {
   SystemConfig config_;
   PinholeCamera pinhole_;
   ProjectionIntrinsics intrinsics_;
+  ProjectionFusionParams fusion_params_;  // Fuse's camera, chi2 tests and descriptor threshold
   Map& map_;
   StageTimer& timer_;
   const MapperSchedule schedule_;
