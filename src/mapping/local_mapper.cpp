@@ -385,12 +385,6 @@ void LocalMapper::CreateNewPoints(Keyframe* keyframe) {
   }
 }
 
-int LocalMapper::Fuse(Keyframe* keyframe, const std::vector<MapPoint*>& points, float radius) {
-  ProjectionFusionParams params = fusion_params_;
-  params.radius = radius;
-  return FuseByProjection(map_, keyframe, points, params);
-}
-
 void LocalMapper::FuseWithNeighbours(Keyframe* keyframe) {
   std::vector<Keyframe*> targets;
   for (Keyframe* n : keyframe->BestCovisibles(size_t(config_.mapping.covisible_keyframes))) {
@@ -408,7 +402,7 @@ void LocalMapper::FuseWithNeighbours(Keyframe* keyframe) {
   }
   // Current points into the neighbours, then the neighbours' points into the current.
   const std::vector<MapPoint*> own = keyframe->MapPoints();
-  for (Keyframe* target : targets) Fuse(target, own, kFuseRadius);
+  for (Keyframe* target : targets) FuseByProjection(map_, target, own, fusion_params_);
   std::vector<MapPoint*> candidates;
   for (Keyframe* target : targets) {
     for (MapPoint* p : target->MapPoints()) {
@@ -417,7 +411,7 @@ void LocalMapper::FuseWithNeighbours(Keyframe* keyframe) {
       candidates.push_back(p);
     }
   }
-  Fuse(keyframe, candidates, kFuseRadius);
+  FuseByProjection(map_, keyframe, candidates, fusion_params_);
   for (MapPoint* p : keyframe->MapPoints()) {
     p->ComputeDistinctiveDescriptor();
     p->UpdateNormalAndDepth();

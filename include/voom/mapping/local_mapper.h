@@ -100,8 +100,6 @@ class LocalMapper : public KeyframeSink {
   void CreateNewPoints(Keyframe* keyframe);
   void FuseWithNeighbours(Keyframe* keyframe);
   void FuseObjectPoints(Keyframe* keyframe);
-  // Projects `points` into `keyframe` and merges them with its points (ORB-SLAM2 Fuse).
-  int Fuse(Keyframe* keyframe, const std::vector<MapPoint*>& points, float radius);
   // Local BA in three steps: the problem copied from the map (map locked), solved (map
   // unlocked), written back (map locked).
   struct BundleAdjustmentJob;
@@ -118,7 +116,7 @@ class LocalMapper : public KeyframeSink {
   SystemConfig config_;
   PinholeCamera pinhole_;
   ProjectionIntrinsics intrinsics_;
-  ProjectionFusionParams fusion_params_;  // Fuse's camera, chi2 tests and descriptor threshold
+  ProjectionFusionParams fusion_params_;  // FuseByProjection's camera, chi2 tests, descriptor threshold, radius
   Map& map_;
   StageTimer& timer_;
   const MapperSchedule schedule_;
