@@ -156,6 +156,7 @@ struct RunStats {
   size_t object_fusion_keyframes = 0, object_fusion_points = 0, drift_corrections = 0;
   double drift_correction_median_mm = 0, drift_correction_max_mm = 0;
   size_t corrected_window_fused = 0;  // points the corrected windows fused with the old map
+  size_t drift_corrections_refused = 0;  // proposed by the objects' points, not confirmed by the old map
   std::map<std::string, StageTimer::Summary> timing;  // per stage, ms (wall-clock: varies run to run)
 };
 

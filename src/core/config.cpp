@@ -247,6 +247,8 @@ void SystemConfig::Check() const {
   if (!(mapping.keyframe_redundancy > 0 && mapping.keyframe_redundancy <= 1)) bad("Mapping.keyframeRedundancy", "must be in (0, 1]");
   if (mapping.fuse_corrected_window != 0 && mapping.fuse_corrected_window != 1)
     bad("Mapping.fuseCorrectedWindow", "must be 0 or 1");
+  if (mapping.confirm_correction_by_old_map != 0 && mapping.confirm_correction_by_old_map != 1)
+    bad("Mapping.confirmCorrectionByOldMap", "must be 0 or 1");
   const std::vector<std::string> modes = {"off", "odometry", "mapping", "full"};
   if (std::find(modes.begin(), modes.end(), objects.mode) == modes.end())
     bad("Objects.mode", "must be off, odometry, mapping or full, got '" + objects.mode + "'");

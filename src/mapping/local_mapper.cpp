@@ -419,12 +419,32 @@ void LocalMapper::FuseWithNeighbours(Keyframe* keyframe) {
   keyframe->UpdateConnections();
 }
 
+// The objects' points are few, and a self-consistent wrong set of them (a copy of the place
+// that is itself off, repeated texture) proposes a wrong correction as confidently as a right
+// one. The old map around the place has many more points: the correction goes ahead only when
+// more of them match the keyframe at the corrected pose than at its own.
+std::function<bool(const Keyframe&, const Rigid3&, int64_t, const std::vector<Keyframe*>&)>
+LocalMapper::OldMapConfirmsCorrection() const {
+  return [this](const Keyframe& keyframe, const Rigid3& corrected, int64_t newest_old,
+                const std::vector<Keyframe*>& observers) {
+    const OldMapVote vote = VoteOfTheOldMap(keyframe, corrected, newest_old, observers,
+                                            size_t(config_.mapping.covisible_keyframes), kFusionSecondNeighbours,
+                                            fusion_params_);
+    spdlog::debug("keyframe {}: the old map ({} points) matches {} at the corrected pose, {} at its own", keyframe.id,
+                  vote.old_points, vote.at_corrected, vote.at_own);
+    return !config_.mapping.confirm_correction_by_old_map || vote.Confirms();  // DIAG
+  };
+}
+
 void LocalMapper::FuseObjectPoints(Keyframe* keyframe) {
   if (!object_point_sets || keyframe->bad) return;
   const auto sets = object_point_sets(keyframe);
   if (sets.empty()) return;
   const PoseConsensus check(intrinsics_, PoseOptimizerOptions::FromTracking(config_.tracking));
-  const ObjectFusionResult result = voom::FuseObjectPoints(map_, keyframe, sets, pinhole_, check, ObjectFusionOptions());
+  ObjectFusionOptions options;
+  options.confirm_correction = OldMapConfirmsCorrection();  // DIAG
+  const ObjectFusionResult result = voom::FuseObjectPoints(map_, keyframe, sets, pinhole_, check, options);
+  if (result.correction_refused) ++object_fusion_stats_.corrections_refused;
   if (!result.accepted || result.added + result.merged + result.corrected_keyframes == 0) return;
   ++object_fusion_stats_.keyframes;
   object_fusion_stats_.points += size_t(result.added + result.merged);
@@ -439,6 +459,8 @@ void LocalMapper::FuseObjectPoints(Keyframe* keyframe) {
       object_fusion_stats_.window_fused += size_t(merged);
       spdlog::debug("keyframe {}: corrected window fused with the old map: {} points", keyframe->id, merged);
     }
+    spdlog::debug("DIAG keyframe {}: old_map_observed {} shared_with_newest_old {} inliers {} matches {}", keyframe->id,
+                  result.old_map_observed, result.shared_with_newest_old, result.inliers, result.matches);
     spdlog::debug("keyframe {}: drift {:.1f} mm, {:.2f} deg corrected on the {} keyframes after keyframe {} ({} points)",
                   keyframe->id, 1000 * result.correction_shift, result.correction_angle * 180 / M_PI,
                   result.corrected_keyframes, result.newest_old_keyframe, result.corrected_points);

@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <map>
 #include <set>
 #include <unordered_set>
 
@@ -79,6 +80,21 @@ int64_t NewestOldKeyframe(const Keyframe* keyframe, const std::vector<Correspond
   return newest_old;
 }
 
+// The keyframes up to `newest_old` that observe the verified old points, most of them first.
+std::vector<Keyframe*> OldObservers(const std::vector<Correspondence>& c, const std::vector<size_t>& inliers,
+                                    int64_t newest_old) {
+  std::map<Keyframe*, int, ById> count;
+  for (size_t k : inliers)
+    for (const auto& [kf, index] : c[k].point->observations)
+      if (kf->id <= newest_old) ++count[kf];
+  std::vector<std::pair<int, Keyframe*>> ranked;
+  for (const auto& [kf, n] : count) ranked.push_back({n, kf});
+  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<Keyframe*> out;
+  for (const auto& [n, kf] : ranked) out.push_back(kf);
+  return out;
+}
+
 // Moves the keyframes made after `newest_old` and the points only they observe onto the old
 // map (see the header). Drift grows along the path, so the correction grows with it: keyframe
 // k takes the fraction (k - newest_old) / (keyframe - newest_old) of corrected_from_drifted
@@ -154,6 +170,26 @@ ObjectFusionResult FuseObjectPoints(Map& map, Keyframe* keyframe, const std::vec
   } else {
     const int64_t newest_old = NewestOldKeyframe(keyframe, c, best, options);
     if (newest_old < 0) return ObjectFusionResult();
+    if (options.confirm_correction &&
+        !options.confirm_correction(*keyframe, consensus.cam_from_world, newest_old, OldObservers(c, best, newest_old))) {
+      ObjectFusionResult refused;
+      refused.matches = result.matches;
+      refused.inliers = result.inliers;
+      refused.drifted = true;
+      refused.correction_refused = true;
+      return refused;
+    }
+    {
+      std::unordered_set<const MapPoint*> inl;
+      for (size_t k : best) inl.insert(c[k].point);
+      for (MapPoint* p : keyframe->MapPoints()) {
+        if (!p || p->bad || inl.count(p)) continue;
+        bool old = false, shared = false;
+        for (const auto& [kf, index] : p->observations) { old |= kf->id <= newest_old; shared |= kf->id == newest_old; }
+        result.old_map_observed += old;
+        result.shared_with_newest_old += shared;
+      }
+    }
     result.world_correction = correction;
     result.correction_shift = centre_shift.norm();
     result.correction_angle = angle;

@@ -422,6 +422,7 @@ RunStats System::Stats() const {
   s.drift_correction_median_mm = median(fusion.corrections_mm);
   for (double mm : fusion.corrections_mm) s.drift_correction_max_mm = std::max(s.drift_correction_max_mm, mm);
   s.corrected_window_fused = fusion.window_fused;
+  s.drift_corrections_refused = fusion.corrections_refused;
   s.objects = impl_->objects ? impl_->objects->NumObjects() : 0;
   s.timing = impl_->timer.Summaries();
   return s;

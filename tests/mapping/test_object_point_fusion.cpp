@@ -91,6 +91,7 @@ struct Scene {
   Keyframe* new_kf = nullptr;
   std::vector<MapPoint*> old_points, duplicates, recent_only;
   std::vector<MapPoint*> copies;  // recent copies of old points only the recent keyframe holds
+  std::vector<MapPoint*> background;  // old points off the object
   std::vector<Eigen::Vector3d> recent_only_true;
   ObjectPointCandidates set;
 };
@@ -99,8 +100,11 @@ struct Scene {
 // drifted by `drift`: the recent and the new keyframe carry poses in the drifted world, and the
 // recent points (duplicates of old ones, and points of their own) sit at drifted positions.
 // With `recent_copies` the recent keyframe also holds drifted copies of the other old points
-// (kDuplicated..kOld-1), which the new keyframe does not hold.
-void Build(Scene& s, const Rigid3& drift, uint32_t seed, int keyframes_after_recent = 0, bool recent_copies = false) {
+// (kDuplicated..kOld-1), which the new keyframe does not hold. With `background`, the old
+// keyframe also sees that many points off the object (2-3 m away), which the new keyframe's
+// features see too (after the wrong keypoints) but it holds none of them.
+void Build(Scene& s, const Rigid3& drift, uint32_t seed, int keyframes_after_recent = 0, bool recent_copies = false,
+           int background = 0) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-0.25, 0.25);
   s.drift = drift;
@@ -110,7 +114,15 @@ void Build(Scene& s, const Rigid3& drift, uint32_t seed, int keyframes_after_rec
     world.emplace_back(u(rng), u(rng), 1.5 + u(rng));
     descriptors.push_back(RandomDescriptor(rng));
   }
-  s.old_kf = s.map.AddKeyframe(0, 0.0, View(world, descriptors, Rigid3(), s.camera), Rigid3());
+  std::vector<Eigen::Vector3d> old_world = world, background_world;
+  std::vector<Descriptor> old_descriptors = descriptors, background_descriptors;
+  for (int i = 0; i < background; ++i) {
+    background_world.emplace_back(3 * u(rng), 2 * u(rng), 2.5 + 2 * u(rng));
+    background_descriptors.push_back(RandomDescriptor(rng));
+  }
+  old_world.insert(old_world.end(), background_world.begin(), background_world.end());
+  old_descriptors.insert(old_descriptors.end(), background_descriptors.begin(), background_descriptors.end());
+  s.old_kf = s.map.AddKeyframe(0, 0.0, View(old_world, old_descriptors, Rigid3(), s.camera), Rigid3());
   // Keyframes in between (no points): the old points are 30 keyframes old at the new one.
   for (int k = 1; k < 28; ++k) s.map.AddKeyframe(k, 0.1 * k, FrameFeatures(), Rigid3());
   for (int i = 0; i < kOld; ++i) {
@@ -120,6 +132,13 @@ void Build(Scene& s, const Rigid3& drift, uint32_t seed, int keyframes_after_rec
     p->descriptor = descriptors[size_t(i)];
     s.map.SetPointObject(p, 7);
     s.old_points.push_back(p);
+  }
+  for (int i = 0; i < background; ++i) {
+    MapPoint* p = s.map.AddPoint(background_world[size_t(i)], s.old_kf, 0);
+    p->AddObservation(s.old_kf, kOld + i);
+    s.old_kf->AddPoint(p, kOld + i);
+    p->descriptor = background_descriptors[size_t(i)];
+    s.background.push_back(p);
   }
   // Recent keyframe and the new one: true poses a little to the side, rotated.
   s.recent_true = Rigid3(Eigen::Quaterniond(Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitY())), Eigen::Vector3d(-0.1, 0, 0));
@@ -164,6 +183,14 @@ void Build(Scene& s, const Rigid3& drift, uint32_t seed, int keyframes_after_rec
     f.depth.push_back(float(pc.z() + 0.3 + 0.15 * w));
     f.u_right.push_back(0);
   }
+  const FrameFeatures seen_background = View(background_world, background_descriptors, s.new_true, s.camera);
+  for (size_t i = 0; i < background_world.size(); ++i) {
+    f.keypoints.push_back(seen_background.keypoints[i]);
+    f.keypoints_undistorted.push_back(seen_background.keypoints_undistorted[i]);
+    f.descriptors.push_back(FlipBits(background_descriptors[i], 6, rng));
+    f.depth.push_back(seen_background.depth[i]);
+    f.u_right.push_back(seen_background.u_right[i]);
+  }
   SetGrid(f);
   s.new_kf = s.map.AddKeyframe(60, 6.0, f, s.new_true * true_from_drifted);
   for (int i = 0; i < kDuplicated; ++i) {
@@ -196,7 +223,7 @@ void Build(Scene& s, const Rigid3& drift, uint32_t seed, int keyframes_after_rec
   }
   for (MapPoint* p : s.map.Points()) p->UpdateNormalAndDepth();
   for (Keyframe* kf : {s.old_kf, s.recent_kf, s.new_kf}) kf->UpdateConnections();
-  for (size_t i = 0; i < s.new_kf->features.size(); ++i)
+  for (size_t i = 0; i < s.new_kf->features.size() - size_t(background); ++i)
     if (i < size_t(kOld) || i >= size_t(kOld) + own.size()) s.set.keypoint_indices.push_back(int(i));
   s.set.points = s.map.PointsOfObject(7);
 }
@@ -333,6 +360,78 @@ TEST(ObjectPointFusion, TheWindowsFusionLeavesCopiesAWrongCorrectionLeftApart) {
   EXPECT_EQ(FuseCorrectedWindow(s.map, s.new_kf, r.newest_old_keyframe, 10, 5, FusionParams()), 0);
   for (MapPoint* p : s.copies) EXPECT_FALSE(p->bad);
   ExpectLinksBothWays(s.map);
+}
+
+// confirm_correction as local mapping sets it (Mapping.confirmCorrectionByOldMap), recording the vote.
+ObjectFusionOptions ConfirmedByTheOldMap(OldMapVote* vote) {
+  ObjectFusionOptions options;
+  options.confirm_correction = [vote](const Keyframe& kf, const Rigid3& corrected, int64_t newest_old,
+                                      const std::vector<Keyframe*>& observers) {
+    *vote = VoteOfTheOldMap(kf, corrected, newest_old, observers, 10, 5, FusionParams());
+    return vote->Confirms();
+  };
+  return options;
+}
+
+constexpr int kBackground = 60;
+
+TEST(ObjectPointFusion, TheOldMapConfirmsARealDrift) {
+  // The old keyframe also sees 60 points off the object. At the corrected (true) pose all 100
+  // of its points match the new keyframe's keypoints; at the drifted one (40 mm, 2 degrees:
+  // about 20 px at 1.5 m) none does.
+  Scene s;
+  const Rigid3 drift(Eigen::Quaterniond(Eigen::AngleAxisd(0.035, Eigen::Vector3d(0.2, 1, 0.1).normalized())),
+                     Eigen::Vector3d(0.03, -0.01, 0.025));
+  Build(s, drift, 11, 0, false, kBackground);
+  OldMapVote vote;
+  const ObjectFusionResult r = FuseObjectPoints(s.map, s.new_kf, {s.set}, s.camera, Check(), ConfirmedByTheOldMap(&vote));
+  ASSERT_TRUE(r.accepted);
+  EXPECT_TRUE(r.drifted);
+  EXPECT_FALSE(r.correction_refused);
+  EXPECT_EQ(vote.old_points, size_t(kOld + kBackground));
+  EXPECT_EQ(vote.at_corrected, kOld + kBackground);
+  EXPECT_EQ(vote.at_own, 0);
+  EXPECT_LT(PoseError(s.new_kf->cam_from_world, s.new_true), 1e-6);
+  EXPECT_EQ(r.merged, kDuplicated);
+  ExpectLinksBothWays(s.map);
+}
+
+TEST(ObjectPointFusion, TheOldMapRefusesTheCorrectionOfAWrongCopyOfTheObject) {
+  // No drift, but the object's old points sit 40 mm and 2 degrees off the rest of the old map
+  // (a copy of the object that is itself off): they agree on a wrong pose for the new keyframe.
+  // Alone they would move the recent window; the old map's 60 other points match the new
+  // keyframe at its own pose, not at theirs, and nothing moves.
+  const Rigid3 off(Eigen::Quaterniond(Eigen::AngleAxisd(0.035, Eigen::Vector3d(0.2, 1, 0.1).normalized())),
+                   Eigen::Vector3d(0.03, -0.01, 0.025));
+  for (bool confirm : {false, true}) {
+    SCOPED_TRACE(confirm ? "confirmed by the old map" : "objects alone");
+    Scene s;
+    Build(s, Rigid3(), 17, 0, false, kBackground);
+    for (MapPoint* p : s.old_points) {
+      p->position = off * p->position;
+      p->UpdateNormalAndDepth();
+    }
+    const Rigid3 before = s.new_kf->cam_from_world, recent_before = s.recent_kf->cam_from_world;
+    OldMapVote vote;
+    const ObjectFusionResult r = FuseObjectPoints(s.map, s.new_kf, {s.set}, s.camera, Check(),
+                                                  confirm ? ConfirmedByTheOldMap(&vote) : ObjectFusionOptions());
+    EXPECT_TRUE(r.drifted);
+    if (!confirm) {
+      EXPECT_TRUE(r.accepted);
+      EXPECT_GT(r.corrected_keyframes, 0);
+      EXPECT_GT(PoseError(s.new_kf->cam_from_world, before), 0.03);
+      continue;
+    }
+    EXPECT_TRUE(r.correction_refused);
+    EXPECT_FALSE(r.accepted);
+    EXPECT_EQ(vote.at_own, kBackground);
+    EXPECT_EQ(vote.at_corrected, kOld);
+    EXPECT_EQ(r.added + r.merged + r.corrected_keyframes, 0);
+    EXPECT_EQ(s.map.num_world_corrections(), 0u);
+    EXPECT_LT(PoseError(s.new_kf->cam_from_world, before), 1e-12);
+    EXPECT_LT(PoseError(s.recent_kf->cam_from_world, recent_before), 1e-12);
+    for (MapPoint* p : s.duplicates) EXPECT_FALSE(p->bad);
+  }
 }
 
 TEST(ObjectPointFusion, WrongMatchesAloneFuseNothing) {

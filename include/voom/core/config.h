@@ -120,6 +120,10 @@ struct MappingOptions {
   // Mapping.fuseCorrectedWindow: after an object-verified drift correction, fuse the corrected
   // keyframes with the old map's points there (the two copies of the place become one).
   int fuse_corrected_window = 1;
+  // Mapping.confirmCorrectionByOldMap: an object-verified drift correction goes ahead only when
+  // the old map around the place matches the keyframe better at the corrected pose than at its
+  // own (0 = the objects' points decide alone).
+  int confirm_correction_by_old_map = 1;
 
   template <class V> void Visit(V&& v) {
     v("Mapping.baIterationsFirst", ba_iterations_first, false);
@@ -128,6 +132,7 @@ struct MappingOptions {
     v("Mapping.keyframeRedundancy", keyframe_redundancy, false);
     v("Mapping.bundleAdjustmentLag", bundle_adjustment_lag, false);
     v("Mapping.fuseCorrectedWindow", fuse_corrected_window, false);
+    v("Mapping.confirmCorrectionByOldMap", confirm_correction_by_old_map, false);
   }
 };
 

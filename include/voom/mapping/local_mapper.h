@@ -88,6 +88,7 @@ class LocalMapper : public KeyframeSink {
     size_t points = 0;                   // old points linked to them (observations added + duplicates merged)
     std::vector<double> corrections_mm;  // drift corrections, at the keyframe's camera centre
     size_t window_fused = 0;             // corrected keyframes' points fused with the old map
+    size_t corrections_refused = 0;      // drift corrections the old map did not confirm
   };
   const ObjectFusionStats& object_fusion_stats() const { return object_fusion_stats_; }
 
@@ -100,6 +101,10 @@ class LocalMapper : public KeyframeSink {
   void CreateNewPoints(Keyframe* keyframe);
   void FuseWithNeighbours(Keyframe* keyframe);
   void FuseObjectPoints(Keyframe* keyframe);
+  // ObjectFusionOptions::confirm_correction: the old map around the place must match the
+  // keyframe better at the corrected pose than at its own. Map locked.
+  std::function<bool(const Keyframe&, const Rigid3&, int64_t, const std::vector<Keyframe*>&)> OldMapConfirmsCorrection()
+      const;
   // Local BA in three steps: the problem copied from the map (map locked), solved (map
   // unlocked), written back (map locked).
   struct BundleAdjustmentJob;

@@ -12,6 +12,7 @@
 // recent window and the earlier keyframes of those points in one problem: the link through
 // which objects reduce drift.
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "voom/core/camera.h"
@@ -38,6 +39,11 @@ struct ObjectFusionOptions {
   // are not drift but a wrong fit, and nothing is fused.
   double max_correction_translation = 0.3;  // m, at the keyframe's camera centre
   double max_correction_angle = 0.26;       // rad (15 degrees)
+  // Optional second opinion on a drift correction (none: the verified points decide): called
+  // with the keyframe, the pose the verified old points agree on, the newest old keyframe and
+  // the old keyframes that observe the verified points (most of them first); false stops the
+  // correction, and nothing is fused.
+  std::function<bool(const Keyframe&, const Rigid3&, int64_t, const std::vector<Keyframe*>&)> confirm_correction;
 };
 
 struct ObjectFusionResult {
@@ -52,6 +58,9 @@ struct ObjectFusionResult {
   double correction_shift = 0, correction_angle = 0;  // at the keyframe's camera centre: m, rad
   int corrected_keyframes = 0, corrected_points = 0;
   int64_t newest_old_keyframe = -1;  // the corrected keyframes are the ones after it
+  int old_map_observed = 0;  // DIAG
+  int shared_with_newest_old = 0;  // DIAG
+  bool correction_refused = false;  // drifted, but confirm_correction said no
 };
 
 // When the verified pose differs from the keyframe's (the recent map has drifted from the old

@@ -40,6 +40,36 @@ bool WithinFusionChi2(const FrameFeatures& f, size_t index, T u, T v, T u_right,
   return e2 <= params.chi2_stereo * sigma2;
 }
 
+// The keypoint of `f` that `p` matches at its projection under `cam_from_world` (the gates
+// above), or -1. `window` is scratch space.
+int MatchAtProjection(const FrameFeatures& f, const Rigid3& cam_from_world, const MapPoint& p,
+                      const ProjectionFusionParams& params, std::vector<int>* window);
+
+// How many of `points` match a keypoint of `f` at their projection under `cam_from_world`
+// (whether or not the keypoint holds a point already). Read-only.
+int CountProjectionMatches(const FrameFeatures& f, const Rigid3& cam_from_world, const std::vector<MapPoint*>& points,
+                           const ProjectionFusionParams& params);
+
+// The points of the old map around a place: those of the `seeds` made up to `newest_old`
+// and of up to `second_neighbours` of each one's best covisibles made up to then.
+std::vector<MapPoint*> PointsOfOldKeyframes(std::vector<Keyframe*> seeds, int64_t newest_old,
+                                            size_t second_neighbours);
+
+// The old map's say on a drift correction that an object's verified points propose for
+// `keyframe`: the points of the old keyframes that observe them (up to `neighbours`, most
+// observations first, made up to `newest_old`; plus up to `second_neighbours` best covisibles
+// of each made up to then), matched at their projection under the corrected pose and under the
+// keyframe's own. Read-only; map locked by the caller.
+struct OldMapVote {
+  size_t old_points = 0;
+  int at_corrected = 0, at_own = 0;
+  // The old map matches the keyframe better at the corrected pose.
+  bool Confirms() const { return at_corrected > at_own; }
+};
+OldMapVote VoteOfTheOldMap(const Keyframe& keyframe, const Rigid3& corrected, int64_t newest_old,
+                           const std::vector<Keyframe*>& observers, size_t neighbours, size_t second_neighbours,
+                           const ProjectionFusionParams& params);
+
 // Projects `points` into `keyframe` and fuses them (see above). Map locked by the caller.
 // Returns the points fused.
 int FuseByProjection(Map& map, Keyframe* keyframe, const std::vector<MapPoint*>& points,
