@@ -51,7 +51,8 @@ ORBextractor.minThFAST: 7
 #   ratioLocalMap 0.8, chi2Mono 5.991, chi2Stereo 7.815, minTracked 30, maxFrames 0 (= Camera.fps)
 #   disparitySigma 1, depthEdgeRadius 2, depthEdgeTolerance 0.05 (0 = off), farDepth 1
 # Mapping.* (optional, defaults): baIterationsFirst 5, baIterationsSecond 10,
-#   covisibleKeyframes 10, keyframeRedundancy 0.9, bundleAdjustmentLag 2, fuseCorrectedWindow 1 (0|1)
+#   covisibleKeyframes 10, keyframeRedundancy 0.9, bundleAdjustmentLag 2, fuseCorrectedWindow 1 (0|1),
+#   confirmCorrectionByOldMap 1 (0|1)
 # Objects.* (optional, defaults): mode full (off|odometry|mapping|full), association da4
 #   (da1|da2|da3|da4), observation m2 (m1|m2), minScore 0.2, minBoxArea 300,
 #   maxBoxAreaFraction 0.5, duplicateIouSame 0.3, duplicateIouOther 0.6, iouThreshold 0.3,

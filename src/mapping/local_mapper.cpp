@@ -432,7 +432,7 @@ LocalMapper::OldMapConfirmsCorrection() const {
                                             fusion_params_);
     spdlog::debug("keyframe {}: the old map ({} points) matches {} at the corrected pose, {} at its own", keyframe.id,
                   vote.old_points, vote.at_corrected, vote.at_own);
-    return !config_.mapping.confirm_correction_by_old_map || vote.Confirms();  // DIAG
+    return vote.Confirms();
   };
 }
 
@@ -442,7 +442,7 @@ void LocalMapper::FuseObjectPoints(Keyframe* keyframe) {
   if (sets.empty()) return;
   const PoseConsensus check(intrinsics_, PoseOptimizerOptions::FromTracking(config_.tracking));
   ObjectFusionOptions options;
-  options.confirm_correction = OldMapConfirmsCorrection();  // DIAG
+  if (config_.mapping.confirm_correction_by_old_map) options.confirm_correction = OldMapConfirmsCorrection();
   const ObjectFusionResult result = voom::FuseObjectPoints(map_, keyframe, sets, pinhole_, check, options);
   if (result.correction_refused) ++object_fusion_stats_.corrections_refused;
   if (!result.accepted || result.added + result.merged + result.corrected_keyframes == 0) return;
@@ -459,8 +459,6 @@ void LocalMapper::FuseObjectPoints(Keyframe* keyframe) {
       object_fusion_stats_.window_fused += size_t(merged);
       spdlog::debug("keyframe {}: corrected window fused with the old map: {} points", keyframe->id, merged);
     }
-    spdlog::debug("DIAG keyframe {}: old_map_observed {} shared_with_newest_old {} inliers {} matches {}", keyframe->id,
-                  result.old_map_observed, result.shared_with_newest_old, result.inliers, result.matches);
     spdlog::debug("keyframe {}: drift {:.1f} mm, {:.2f} deg corrected on the {} keyframes after keyframe {} ({} points)",
                   keyframe->id, 1000 * result.correction_shift, result.correction_angle * 180 / M_PI,
                   result.corrected_keyframes, result.newest_old_keyframe, result.corrected_points);

@@ -179,17 +179,6 @@ ObjectFusionResult FuseObjectPoints(Map& map, Keyframe* keyframe, const std::vec
       refused.correction_refused = true;
       return refused;
     }
-    {
-      std::unordered_set<const MapPoint*> inl;
-      for (size_t k : best) inl.insert(c[k].point);
-      for (MapPoint* p : keyframe->MapPoints()) {
-        if (!p || p->bad || inl.count(p)) continue;
-        bool old = false, shared = false;
-        for (const auto& [kf, index] : p->observations) { old |= kf->id <= newest_old; shared |= kf->id == newest_old; }
-        result.old_map_observed += old;
-        result.shared_with_newest_old += shared;
-      }
-    }
     result.world_correction = correction;
     result.correction_shift = centre_shift.norm();
     result.correction_angle = angle;

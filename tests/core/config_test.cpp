@@ -282,6 +282,7 @@ TEST(SystemConfig, InvalidValuesInTheFileAreRejectedByName) {
       {"Tracking.shutterTranslation: 2\n", "Tracking.shutterTranslation"},
       {"Tracking.descriptorFallback: 2\n", "Tracking.descriptorFallback"},
       {"Mapping.fuseCorrectedWindow: 2\n", "Mapping.fuseCorrectedWindow"},
+      {"Mapping.confirmCorrectionByOldMap: 2\n", "Mapping.confirmCorrectionByOldMap"},
       // Each in range, together a sub-pixel top level (resize asserted).
       {"ORBextractor.nLevels: 16\nORBextractor.scaleFactor: 2.0\n", "ORBextractor.nLevels"},
       {"ORBextractor.scaleFactor: 3.0\n", "ORBextractor.nLevels"},

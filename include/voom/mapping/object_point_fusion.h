@@ -58,8 +58,6 @@ struct ObjectFusionResult {
   double correction_shift = 0, correction_angle = 0;  // at the keyframe's camera centre: m, rad
   int corrected_keyframes = 0, corrected_points = 0;
   int64_t newest_old_keyframe = -1;  // the corrected keyframes are the ones after it
-  int old_map_observed = 0;  // DIAG
-  int shared_with_newest_old = 0;  // DIAG
   bool correction_refused = false;  // drifted, but confirm_correction said no
 };
 

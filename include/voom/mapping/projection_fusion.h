@@ -6,6 +6,7 @@
 // on a free keypoint, or merged with the point the keypoint already holds (the better
 // observed of the two survives). Used by local mapping for the covisible neighbours and,
 // after an object-verified drift correction, for the corrected window against the old map.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -63,8 +64,10 @@ std::vector<MapPoint*> PointsOfOldKeyframes(std::vector<Keyframe*> seeds, int64_
 struct OldMapVote {
   size_t old_points = 0;
   int at_corrected = 0, at_own = 0;
-  // The old map matches the keyframe better at the corrected pose.
-  bool Confirms() const { return at_corrected > at_own; }
+  // The old map matches the keyframe significantly better at the corrected pose: by more than
+  // two standard deviations of the difference of two counts (Poisson, variance = the count).
+  // Two poses that explain the old map about as well leave the choice to neither.
+  bool Confirms() const { return at_corrected - at_own > 2 * std::sqrt(double(at_corrected + at_own)); }
 };
 OldMapVote VoteOfTheOldMap(const Keyframe& keyframe, const Rigid3& corrected, int64_t newest_old,
                            const std::vector<Keyframe*>& observers, size_t neighbours, size_t second_neighbours,
