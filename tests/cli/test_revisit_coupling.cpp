@@ -169,6 +169,9 @@ TEST(RevisitCoupling, ObjectGuidedFusionInMappingCorrectsTheDriftOfTheRevisit) {
   EXPECT_GE(stats["object_fusion"]["drift_corrections"].get<int>(), 1);
   EXPECT_GT(stats["object_fusion"]["drift_correction_max_mm"].get<double>(), 20.0);
   EXPECT_GT(stats["object_fusion"]["points"].get<int>(), 15);
+  // The drift is real: the old map around the desk confirms every correction the desk's points
+  // propose (Mapping.confirmCorrectionByOldMap).
+  EXPECT_EQ(stats["object_fusion"]["drift_corrections_refused"].get<int>(), 0);
   // The corrected window's copies of the desk merge into the old desk points.
   std::printf("[revisit] objects in mapping: %d points of the corrected windows fused with the old map\n",
               stats["object_fusion"]["corrected_window_fused"].get<int>());
