@@ -422,7 +422,7 @@ void LocalMapper::FuseWithNeighbours(Keyframe* keyframe) {
 // The objects' points are few, and a self-consistent wrong set of them (a copy of the place
 // that is itself off, repeated texture) proposes a wrong correction as confidently as a right
 // one. The old map around the place has many more points: the correction goes ahead only when
-// more of them match the keyframe at the corrected pose than at its own.
+// significantly more of them match the keyframe at the corrected pose than at its own.
 std::function<bool(const Keyframe&, const Rigid3&, int64_t, const std::vector<Keyframe*>&)>
 LocalMapper::OldMapConfirmsCorrection() const {
   return [this](const Keyframe& keyframe, const Rigid3& corrected, int64_t newest_old,

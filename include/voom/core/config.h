@@ -121,8 +121,8 @@ struct MappingOptions {
   // keyframes with the old map's points there (the two copies of the place become one).
   int fuse_corrected_window = 1;
   // Mapping.confirmCorrectionByOldMap: an object-verified drift correction goes ahead only when
-  // the old map around the place matches the keyframe better at the corrected pose than at its
-  // own (0 = the objects' points decide alone).
+  // the old map around the place matches the keyframe significantly better at the corrected pose
+  // than at its own (OldMapVote, projection_fusion.h; 0 = the objects' points decide alone).
   int confirm_correction_by_old_map = 1;
 
   template <class V> void Visit(V&& v) {
