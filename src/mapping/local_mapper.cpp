@@ -423,8 +423,7 @@ void LocalMapper::FuseWithNeighbours(Keyframe* keyframe) {
 // that is itself off, repeated texture) proposes a wrong correction as confidently as a right
 // one. The old map around the place has many more points: the correction goes ahead only when
 // significantly more of them match the keyframe at the corrected pose than at its own.
-std::function<bool(const Keyframe&, const Rigid3&, int64_t, const std::vector<Keyframe*>&)>
-LocalMapper::OldMapConfirmsCorrection() const {
+ConfirmCorrection LocalMapper::OldMapConfirmsCorrection() const {
   return [this](const Keyframe& keyframe, const Rigid3& corrected, int64_t newest_old,
                 const std::vector<Keyframe*>& observers) {
     const OldMapVote vote = VoteOfTheOldMap(keyframe, corrected, newest_old, observers,

@@ -7,15 +7,15 @@
 
 namespace voom {
 
-int MatchAtProjection(const FrameFeatures& f, const Rigid3& cam_from_world, const MapPoint& p,
-                      const ProjectionFusionParams& params, std::vector<int>* window) {
+int MatchAtProjection(const FrameFeatures& f, const Rigid3& cam_from_world, const Eigen::Vector3d& center,
+                      const MapPoint& p, const ProjectionFusionParams& params, std::vector<int>* window) {
   const Eigen::Vector3d pc = cam_from_world * p.position;
   if (pc.z() <= 0) return -1;
   const Eigen::Vector2d uv = params.camera.ProjectUndistorted(pc);
   const float u = float(uv.x()), v = float(uv.y());
   if (!f.bounds.Contains(u, v)) return -1;
   const float ur = float(u - params.intrinsics.bf / pc.z());
-  const Eigen::Vector3d ray = p.position - cam_from_world.Inverse().translation();
+  const Eigen::Vector3d ray = p.position - center;
   const float distance = float(ray.norm());
   if (distance < p.MinDistanceInvariance() || distance > p.MaxDistanceInvariance()) return -1;
   if (ray.dot(p.normal) < 0.5 * distance) return -1;
@@ -38,11 +38,12 @@ int MatchAtProjection(const FrameFeatures& f, const Rigid3& cam_from_world, cons
 
 int FuseByProjection(Map& map, Keyframe* keyframe, const std::vector<MapPoint*>& points,
                      const ProjectionFusionParams& params) {
+  const Eigen::Vector3d center = keyframe->CameraCenter();
   std::vector<int> window;
   int fused = 0;
   for (MapPoint* p : points) {
     if (!p || p->bad || p->IndexIn(keyframe) >= 0) continue;
-    const int best_index = MatchAtProjection(keyframe->features, keyframe->cam_from_world, *p, params, &window);
+    const int best_index = MatchAtProjection(keyframe->features, keyframe->cam_from_world, center, *p, params, &window);
     if (best_index < 0) continue;
     MapPoint* existing = keyframe->points[size_t(best_index)];
     if (existing && !existing->bad) {
@@ -63,14 +64,15 @@ int FuseByProjection(Map& map, Keyframe* keyframe, const std::vector<MapPoint*>&
 
 int CountProjectionMatches(const FrameFeatures& f, const Rigid3& cam_from_world, const std::vector<MapPoint*>& points,
                            const ProjectionFusionParams& params) {
+  const Eigen::Vector3d center = cam_from_world.Inverse().translation();
   std::vector<int> window;
   int count = 0;
   for (const MapPoint* p : points)
-    if (p && !p->bad && MatchAtProjection(f, cam_from_world, *p, params, &window) >= 0) ++count;
+    if (p && !p->bad && MatchAtProjection(f, cam_from_world, center, *p, params, &window) >= 0) ++count;
   return count;
 }
 
-std::vector<MapPoint*> PointsOfOldKeyframes(std::vector<Keyframe*> seeds, int64_t newest_old,
+std::vector<MapPoint*> PointsOfOldKeyframes(const std::vector<Keyframe*>& seeds, int64_t newest_old,
                                             size_t second_neighbours) {
   std::vector<Keyframe*> old_keyframes;
   std::unordered_set<const Keyframe*> taken;

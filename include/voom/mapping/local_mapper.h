@@ -103,8 +103,7 @@ class LocalMapper : public KeyframeSink {
   void FuseObjectPoints(Keyframe* keyframe);
   // ObjectFusionOptions::confirm_correction: the old map around the place must match the
   // keyframe significantly better at the corrected pose than at its own (OldMapVote). Map locked.
-  std::function<bool(const Keyframe&, const Rigid3&, int64_t, const std::vector<Keyframe*>&)> OldMapConfirmsCorrection()
-      const;
+  ConfirmCorrection OldMapConfirmsCorrection() const;
   // Local BA in three steps: the problem copied from the map (map locked), solved (map
   // unlocked), written back (map locked).
   struct BundleAdjustmentJob;

@@ -23,6 +23,11 @@
 
 namespace voom {
 
+// A second opinion on a drift correction: the keyframe, the pose the verified old points agree
+// on, the newest old keyframe and the old keyframes that observe the verified points (most of
+// them first); false stops the correction.
+using ConfirmCorrection = std::function<bool(const Keyframe&, const Rigid3&, int64_t, const std::vector<Keyframe*>&)>;
+
 struct ObjectFusionOptions {
   int max_descriptor_distance = 50;  // TH_LOW
   float ratio = 0.8f;                // best / second best descriptor distance
@@ -39,11 +44,8 @@ struct ObjectFusionOptions {
   // are not drift but a wrong fit, and nothing is fused.
   double max_correction_translation = 0.3;  // m, at the keyframe's camera centre
   double max_correction_angle = 0.26;       // rad (15 degrees)
-  // Optional second opinion on a drift correction (none: the verified points decide): called
-  // with the keyframe, the pose the verified old points agree on, the newest old keyframe and
-  // the old keyframes that observe the verified points (most of them first); false stops the
-  // correction, and nothing is fused.
-  std::function<bool(const Keyframe&, const Rigid3&, int64_t, const std::vector<Keyframe*>&)> confirm_correction;
+  // Optional (none: the verified points decide); when it says no, nothing is fused.
+  ConfirmCorrection confirm_correction;
 };
 
 struct ObjectFusionResult {

@@ -41,10 +41,10 @@ bool WithinFusionChi2(const FrameFeatures& f, size_t index, T u, T v, T u_right,
   return e2 <= params.chi2_stereo * sigma2;
 }
 
-// The keypoint of `f` that `p` matches at its projection under `cam_from_world` (the gates
-// above), or -1. `window` is scratch space.
-int MatchAtProjection(const FrameFeatures& f, const Rigid3& cam_from_world, const MapPoint& p,
-                      const ProjectionFusionParams& params, std::vector<int>* window);
+// The keypoint of `f` that `p` matches at its projection under `cam_from_world` (camera centre
+// `center`; the gates above), or -1. `window` is scratch space.
+int MatchAtProjection(const FrameFeatures& f, const Rigid3& cam_from_world, const Eigen::Vector3d& center,
+                      const MapPoint& p, const ProjectionFusionParams& params, std::vector<int>* window);
 
 // How many of `points` match a keypoint of `f` at their projection under `cam_from_world`
 // (whether or not the keypoint holds a point already). Read-only.
@@ -53,7 +53,7 @@ int CountProjectionMatches(const FrameFeatures& f, const Rigid3& cam_from_world,
 
 // The points of the old map around a place: those of the `seeds` made up to `newest_old`
 // and of up to `second_neighbours` of each one's best covisibles made up to then.
-std::vector<MapPoint*> PointsOfOldKeyframes(std::vector<Keyframe*> seeds, int64_t newest_old,
+std::vector<MapPoint*> PointsOfOldKeyframes(const std::vector<Keyframe*>& seeds, int64_t newest_old,
                                             size_t second_neighbours);
 
 // The old map's say on a drift correction that an object's verified points propose for
