@@ -638,6 +638,7 @@ py::dict StatsDict(const RunStats& s) {
   guided["inliers_after_first_optimisation"] = s.guided_inliers;
   guided["median_age_keyframes"] = s.guided_median_age_keyframes;
   guided["drift_frames"] = s.guided_drift_frames, guided["snaps"] = s.guided_snaps;
+  guided["snaps_refused"] = s.guided_snaps_refused;
   out["guided"] = guided;
   py::dict local_map;
   local_map["object_keyframes"] = s.local_map_object_keyframes;

@@ -149,7 +149,7 @@ struct RunStats {
   double local_ba_object_keyframes_median = 0;
   // Frames whose objects' old points showed drift (a keyframe asked for); with objects in
   // odometry only, those the tracker snapped onto the old map.
-  size_t guided_drift_frames = 0, guided_snaps = 0;
+  size_t guided_drift_frames = 0, guided_snaps = 0, guided_snaps_refused = 0;
   // Object-guided fusion in local mapping: keyframes that took old points of their objects (or a
   // drift correction), the old points linked, and the drift corrections (count, median and
   // largest shift of the keyframe's camera centre, mm).

@@ -237,6 +237,8 @@ void SystemConfig::Check() const {
   if (tracking.depth_time_compensation != 0 && tracking.depth_time_compensation != 1) {
     bad("Tracking.depthTimeCompensation", "must be 0 or 1");
   }
+  if (tracking.confirm_snap_by_map != 0 && tracking.confirm_snap_by_map != 1)
+    bad("Tracking.confirmSnapByMap", "must be 0 or 1");
   if (tracking.min_tracked_points < 3) bad("Tracking.minTracked", "must be at least 3");
   if (tracking.max_frames_between_keyframes < 0) bad("Tracking.maxFrames", "must be >= 0");
   if (mapping.ba_iterations_first < 0) bad("Mapping.baIterationsFirst", "must be >= 0");

@@ -17,7 +17,6 @@ namespace voom {
 
 namespace {
 constexpr size_t kFusionSecondNeighbours = 5;
-constexpr float kFuseRadius = 3.0f;
 }  // namespace
 
 // A local BA problem copied from the map, and the map objects its entries stand for.
@@ -37,12 +36,7 @@ LocalMapper::LocalMapper(const SystemConfig& config, Map& map, StageTimer& timer
     : config_(config), pinhole_(config.camera.Undistorted()),
       intrinsics_(ProjectionIntrinsics::From(config.camera, config.bf, config.tracking.disparity_sigma)), map_(map), timer_(timer),
       schedule_(schedule), sequential_(schedule == MapperSchedule::kInline) {
-  fusion_params_.camera = pinhole_;
-  fusion_params_.intrinsics = intrinsics_;
-  fusion_params_.chi2_mono = config_.tracking.chi2_mono;
-  fusion_params_.chi2_stereo = config_.tracking.chi2_stereo;
-  fusion_params_.max_descriptor_distance = config_.tracking.match_threshold_low;
-  fusion_params_.radius = kFuseRadius;
+  fusion_params_ = ProjectionFusionParams::FromTracking(pinhole_, intrinsics_, config_.tracking);
   if (!sequential_) thread_ = std::thread([this] { Loop(); });
 }
 
@@ -426,7 +420,7 @@ void LocalMapper::FuseWithNeighbours(Keyframe* keyframe) {
 ConfirmCorrection LocalMapper::OldMapConfirmsCorrection() const {
   return [this](const Keyframe& keyframe, const Rigid3& corrected, int64_t newest_old,
                 const std::vector<Keyframe*>& observers) {
-    const OldMapVote vote = VoteOfTheOldMap(keyframe, corrected, newest_old, observers,
+    const OldMapVote vote = VoteOfTheOldMap(keyframe.features, keyframe.cam_from_world, corrected, newest_old, observers,
                                             size_t(config_.mapping.covisible_keyframes), kFusionSecondNeighbours,
                                             fusion_params_);
     spdlog::debug("keyframe {}: the old map ({} points) matches {} at the corrected pose, {} at its own", keyframe.id,

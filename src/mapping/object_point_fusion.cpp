@@ -7,6 +7,7 @@
 #include <unordered_set>
 
 #include "voom/features/orb_matcher.h"
+#include "voom/tracking/projection_match.h"
 
 namespace voom {
 
@@ -83,16 +84,9 @@ int64_t NewestOldKeyframe(const Keyframe* keyframe, const std::vector<Correspond
 // The keyframes up to `newest_old` that observe the verified old points, most of them first.
 std::vector<Keyframe*> OldObservers(const std::vector<Correspondence>& c, const std::vector<size_t>& inliers,
                                     int64_t newest_old) {
-  std::map<Keyframe*, int, ById> count;
-  for (size_t k : inliers)
-    for (const auto& [kf, index] : c[k].point->observations)
-      if (kf->id <= newest_old) ++count[kf];
-  std::vector<std::pair<int, Keyframe*>> ranked;
-  for (const auto& [kf, n] : count) ranked.push_back({n, kf});
-  std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  std::vector<Keyframe*> out;
-  for (const auto& [n, kf] : ranked) out.push_back(kf);
-  return out;
+  std::vector<const MapPoint*> points;
+  for (size_t k : inliers) points.push_back(c[k].point);
+  return ObserversByCount(points, newest_old);
 }
 
 // Moves the keyframes made after `newest_old` and the points only they observe onto the old

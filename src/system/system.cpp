@@ -408,6 +408,7 @@ RunStats System::Stats() const {
   s.local_map_object_keyframes_median = median(guided.local_map_keyframes);
   s.guided_drift_frames = guided.drift_frames;
   s.guided_snaps = guided.snaps;
+  s.guided_snaps_refused = guided.snaps_refused;
   const std::vector<double>& ba_objects = impl_->mapper.ba_object_keyframes();
   s.local_ba_windows = ba_objects.size();
   for (double n : ba_objects) {

@@ -25,13 +25,16 @@ constexpr int kMinPoseMatches = 10;
 constexpr float kDescriptorRatio = 0.7f;     // window-free descriptor searches (ORB-SLAM2 reference keyframe)
 constexpr int kMaxObjectLocalKeyframes = 10;
 // Object-guided matches needed to tell drift (as many as mapping's fusion needs to fuse).
+constexpr size_t kMapVoteSecondNeighbours = 5;  // as mapping's vote (ORB-SLAM2's second neighbours of fusion)
 constexpr int kMinDriftEvidence = 15;  // as many as one keyframe's best covisibles
 }  // namespace
 
 Tracker::Tracker(const SystemConfig& config, Map& map, StageTimer& timer)
     : config_(config), camera_(config.camera), pinhole_(config.camera.Undistorted()),
       intrinsics_(ProjectionIntrinsics::From(config.camera, config.bf, config.tracking.disparity_sigma)),
-      pose_options_(PoseOptimizerOptions::FromTracking(config.tracking)), map_(map), timer_(timer),
+      pose_options_(PoseOptimizerOptions::FromTracking(config.tracking)),
+      projection_params_(ProjectionFusionParams::FromTracking(pinhole_, intrinsics_, config.tracking)), map_(map),
+      timer_(timer),
       extractor_(config.camera, config) {}
 
 std::array<uint8_t, 3> Tracker::ColorAt(const Frame& frame, size_t i) const {
@@ -678,6 +681,24 @@ void Tracker::SnapToObjectPoints(Frame& frame, const ObjectPointCheck& check) {
   }
 }
 
+// The objects' old points are few, and a self-consistent wrong set of them (repeated texture, a
+// copy of the place that is itself off) proposes a pose as confidently as a right one. The map
+// around them has many more points: the frame moves only when significantly more of them match
+// it at the proposed pose than at its own, as for mapping's drift corrections. With the map
+// drifted, only the old map (the keyframes up to the points' newest observer) votes.
+bool Tracker::MapConfirmsSnap(const Frame& frame, const ObjectPointCheck& check) const {
+  std::vector<const MapPoint*> points;
+  for (size_t m : check.consensus) points.push_back(object_matches_[m].second);
+  const int64_t newest = check.map_drifted || !last_keyframe_ ? check.newest_observer : last_keyframe_->id;
+  const OldMapVote vote =
+      VoteOfTheOldMap(frame.features, frame.cam_from_world, check.cam_from_world, newest,
+                      ObserversByCount(points, newest), size_t(config_.mapping.covisible_keyframes),
+                      kMapVoteSecondNeighbours, projection_params_);
+  spdlog::debug("frame {}: the map ({} points) matches {} at the objects' pose, {} at the frame's", frame.id,
+                vote.old_points, vote.at_corrected, vote.at_own);
+  return vote.Confirms();
+}
+
 void Tracker::CountGuidedMatches(const Frame& frame) {
   // Called after the object points' check (TrackLocalMap): the guided matches it let in passed
   // the first optimisation's chi-square test against the frame's pose (or the snapped one).
@@ -846,8 +867,15 @@ bool Tracker::TrackLocalMap(Frame& frame) {
       frame.object_drift = true;
       ++guided_stats_.drift_frames;
     }
-    if (check.drift && (odometry_only || !check.map_drifted)) {
+    const bool snap = check.drift && (odometry_only || !check.map_drifted);
+    if (snap && (!config_.tracking.confirm_snap_by_map || MapConfirmsSnap(frame, check))) {
       SnapToObjectPoints(frame, check);
+    } else if (snap) {
+      // The map does not side with the objects' points: the frame keeps its pose, and their
+      // keyframes stay out of its local map.
+      ++guided_stats_.snaps_refused;
+      objects_decided = false;
+      if (odometry_only) GuideByObjectPoints(frame, check);
     } else if (odometry_only) {
       GuideByObjectPoints(frame, check);
     }

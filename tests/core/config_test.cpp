@@ -281,6 +281,7 @@ TEST(SystemConfig, InvalidValuesInTheFileAreRejectedByName) {
       {"Tracking.shutterRateSigma: -0.5\n", "Tracking.shutterRateSigma"},
       {"Tracking.shutterTranslation: 2\n", "Tracking.shutterTranslation"},
       {"Tracking.descriptorFallback: 2\n", "Tracking.descriptorFallback"},
+      {"Tracking.confirmSnapByMap: 2\n", "Tracking.confirmSnapByMap"},
       {"Mapping.fuseCorrectedWindow: 2\n", "Mapping.fuseCorrectedWindow"},
       {"Mapping.confirmCorrectionByOldMap: 2\n", "Mapping.confirmCorrectionByOldMap"},
       // Each in range, together a sub-pixel top level (resize asserted).

@@ -367,7 +367,7 @@ ObjectFusionOptions ConfirmedByTheOldMap(OldMapVote* vote) {
   ObjectFusionOptions options;
   options.confirm_correction = [vote](const Keyframe& kf, const Rigid3& corrected, int64_t newest_old,
                                       const std::vector<Keyframe*>& observers) {
-    *vote = VoteOfTheOldMap(kf, corrected, newest_old, observers, 10, 5, FusionParams());
+    *vote = VoteOfTheOldMap(kf.features, kf.cam_from_world, corrected, newest_old, observers, 10, 5, FusionParams());
     return vote->Confirms();
   };
   return options;

@@ -83,7 +83,7 @@ def test_run_sequence_gives_the_cli_files_byte_for_byte(synthetic, python_run):
     for key in ["frames", "tracked_frames", "lost_frames", "relocalised", "descriptor_recoveries", "keyframes",
                 "map_points", "objects"]:
         assert stats[key] == cli[key], key
-    for key in ["matches", "drift_frames", "snaps"]:
+    for key in ["matches", "drift_frames", "snaps", "snaps_refused"]:
         assert stats["guided"][key] == cli["guided"][key], key
     assert stats["local_ba"] == cli["local_ba"]
     assert stats["local_ba"]["windows"] > 0

@@ -65,6 +65,7 @@ void ExpectStatsEqual(const RunStats& s, const nlohmann::json& j) {
   EXPECT_EQ(s.local_ba_object_keyframes_max, j["local_ba"]["object_keyframes_max_per_window"].get<size_t>());
   EXPECT_EQ(s.guided_drift_frames, j["guided"]["drift_frames"].get<size_t>());
   EXPECT_EQ(s.guided_snaps, j["guided"]["snaps"].get<size_t>());
+  EXPECT_EQ(s.guided_snaps_refused, j["guided"]["snaps_refused"].get<size_t>());
   EXPECT_EQ(s.object_fusion_keyframes, j["object_fusion"]["keyframes"].get<size_t>());
   EXPECT_EQ(s.object_fusion_points, j["object_fusion"]["points"].get<size_t>());
   EXPECT_EQ(s.drift_corrections, j["object_fusion"]["drift_corrections"].get<size_t>());

@@ -83,6 +83,11 @@ struct TrackingOptions {
   // a window, and the frame keeps whichever search tracks more points; 0 = the motion model's
   // result, the reference keyframe only if it fails (ORB-SLAM2). README, "Point core on real data".
   int descriptor_fallback = 1;
+  // Tracking.confirmSnapByMap: a frame takes the pose its objects' old points agree on (instead of
+  // its own, when that explains fewer than half of them) only when the map around those points
+  // matches the frame significantly better at their pose than at its own (OldMapVote,
+  // tracking/projection_match.h; 0 = the objects' points decide alone).
+  int confirm_snap_by_map = 1;
 
   template <class V> void Visit(V&& v) {
     v("Tracking.matchThHigh", match_threshold_high, false);
@@ -102,6 +107,7 @@ struct TrackingOptions {
     v("Tracking.shutterRateSigma", shutter_rate_sigma, false);
     v("Tracking.shutterTranslation", shutter_translation, false);
     v("Tracking.descriptorFallback", descriptor_fallback, false);
+    v("Tracking.confirmSnapByMap", confirm_snap_by_map, false);
   }
 };
 

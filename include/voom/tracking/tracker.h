@@ -19,6 +19,7 @@
 #include "voom/tracking/keyframe_sink.h"
 #include "voom/tracking/track_state.h"
 #include "voom/tracking/pose_optimizer.h"
+#include "voom/tracking/projection_match.h"
 
 namespace voom {
 
@@ -53,7 +54,8 @@ struct GuidedMatchStats {
   size_t frames = 0;                  // frames with at least one guided match
   size_t inliers = 0;                 // guided matches that survived the first optimisation
   size_t drift_frames = 0;            // frames whose objects' old points showed drift
-  size_t snaps = 0;                   // odometry only: drift frames moved onto the old map
+  size_t snaps = 0;                   // drift frames given the pose of the objects' old points
+  size_t snaps_refused = 0;           // drift frames whose snap the map around the points refused
 };
 
 struct TrackedFrameRecord {
@@ -156,6 +158,9 @@ class Tracker {
   // On drift the frame takes the old points' pose: always in odometry only, and in the mapping
   // modes when only the frame is off (the map's drift is mapping's to correct).
   void SnapToObjectPoints(Frame& frame, const ObjectPointCheck& check);
+  // Before a snap (Tracking.confirmSnapByMap): the map around the agreeing old points matches the
+  // frame significantly better at their pose than at the frame's own (OldMapVote). Map locked.
+  bool MapConfirmsSnap(const Frame& frame, const ObjectPointCheck& check) const;
   bool IsStale(const Keyframe* kf) const { return kf->id > stale_after_id_ && kf->id <= stale_until_id_; }
   void CountGuidedMatches(const Frame& frame);
   void UpdateLocalMap(Frame& frame);
@@ -195,6 +200,7 @@ class Tracker {
   PinholeCamera pinhole_;       // undistorted intrinsics
   ProjectionIntrinsics intrinsics_;
   PoseOptimizerOptions pose_options_;
+  ProjectionFusionParams projection_params_;  // the gates of MapConfirmsSnap's projection matches
   Map& map_;
   StageTimer& timer_;
   FrameFeatureExtractor extractor_;
