@@ -9,6 +9,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <regex>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -23,7 +25,9 @@ namespace voom {
 namespace {
 
 namespace fs = std::filesystem;
+using test::RunCommand;
 using test::RunVoom;
+using test::VoomBinary;
 using test::TempDir;
 
 // RMSE (m) of the camera positions at the end of the revisit (t >= 21 s, back on the first
@@ -64,6 +68,11 @@ nlohmann::json ReadJson(const std::string& path) {
   return nlohmann::json::parse(in);
 }
 
+std::string FileText(const std::string& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
 // A fresh `voom synth --preset revisit` at 320 x 240 (the generator and the runs take about a
 // minute; the full-size sequence behaves the same: README, the synthetic revisit ablation).
 std::string MakeRevisit(const std::string& name, const std::string& synth_flags) {
@@ -96,6 +105,11 @@ TEST(RevisitCoupling, ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarv
   const std::string points_only = RunOn(seq, "points", "--detections none");
   const std::string odometry = RunOn(seq, "odometry", "--objects odometry");
   const std::string full = RunOn(seq, "full", "");
+  // O again with the map's vote on its snaps (Tracking.confirmSnapByMap), its counts logged.
+  const std::string voted = TempDir("odometry_voted");
+  const auto voted_run = RunCommand("SPDLOG_LEVEL=debug '" + VoomBinary() + "' run --sequence " + seq + " --out " + voted +
+                                    " --objects odometry --set Tracking.confirmSnapByMap=1");
+  ASSERT_EQ(voted_run.exit_code, 0) << voted_run.output.substr(0, 2000);
   ASSERT_FALSE(points_only.empty() || odometry.empty() || full.empty());
 
   const double points_error = RevisitError(seq + "/groundtruth.txt", points_only + "/trajectory.txt");
@@ -124,6 +138,23 @@ TEST(RevisitCoupling, ObjectGuidanceRecoversTheOldPointsWhenPointTrackingIsStarv
   EXPECT_GE(full_stats["guided"]["drift_frames"].get<int>(), 1);
   EXPECT_GE(full_stats["object_fusion"]["drift_corrections"].get<int>(), 1);
   EXPECT_GT(full_stats["object_fusion"]["points"].get<int>(), 15);
+  // O's snap back onto the old desk (45 mm; measured 2026-12-25) is a real one: the old map
+  // around the desk points matches the frame at their pose (114 points) and not at its own (0),
+  // so with the map's vote the snap is made all the same and the run does not change.
+  const std::regex vote_line(R"(the map \((\d+) points\) matches (\d+) at the objects' pose, (\d+) at the frame's)");
+  std::smatch vote;
+  ASSERT_TRUE(std::regex_search(voted_run.output, vote, vote_line)) << "no vote on a snap was logged";
+  EXPECT_GT(std::stoi(vote[2]), 50);
+  EXPECT_LT(std::stoi(vote[3]), 10);
+  const auto& guided = odometry_stats["guided"];
+  const auto voted_stats = ReadJson(voted + "/stats.json");
+  EXPECT_GE(guided["snaps"].get<int>(), 1);
+  EXPECT_EQ(guided["snaps_refused"].get<int>(), 0);
+  EXPECT_EQ(voted_stats["guided"]["snaps"].get<int>(), guided["snaps"].get<int>());
+  EXPECT_EQ(voted_stats["guided"]["snaps_refused"].get<int>(), 0);
+  const std::string trajectory = FileText(odometry + "/trajectory.txt");
+  EXPECT_FALSE(trajectory.empty());
+  EXPECT_EQ(FileText(voted + "/trajectory.txt"), trajectory);
   fs::remove_all(seq);
 }
 

@@ -83,11 +83,14 @@ struct TrackingOptions {
   // a window, and the frame keeps whichever search tracks more points; 0 = the motion model's
   // result, the reference keyframe only if it fails (ORB-SLAM2). README, "Point core on real data".
   int descriptor_fallback = 1;
-  // Tracking.confirmSnapByMap: a frame takes the pose its objects' old points agree on (instead of
-  // its own, when that explains fewer than half of them) only when the map around those points
+  // Tracking.confirmSnapByMap: 1 = a frame takes the pose its objects' old points agree on (instead
+  // of its own, when that explains fewer than half of them) only when the map around those points
   // matches the frame significantly better at their pose than at its own (OldMapVote,
-  // tracking/projection_match.h; 0 = the objects' points decide alone).
-  int confirm_snap_by_map = 1;
+  // tracking/projection_match.h), as mapping's drift corrections must. 0 = the objects' points
+  // decide alone. Off by default: unlike the corrections', the snaps' vote does not tell the right
+  // from the wrong ones (README, session 21: it confirms 13 of 23 snaps that helped, 4 of 12 that
+  // hurt), and the real medians move by no more than their noise.
+  int confirm_snap_by_map = 0;
 
   template <class V> void Visit(V&& v) {
     v("Tracking.matchThHigh", match_threshold_high, false);
