@@ -50,7 +50,7 @@ ORBextractor.minThFAST: 7
 # Tracking.* (optional, defaults): matchThHigh 100, matchThLow 50, ratioFrame 0.9,
 #   ratioLocalMap 0.8, chi2Mono 5.991, chi2Stereo 7.815, minTracked 30, maxFrames 0 (= Camera.fps)
 #   disparitySigma 1, depthEdgeRadius 2, depthEdgeTolerance 0.05 (0 = off), farDepth 1,
-#   confirmSnapByMap 0 (0|1)
+#   confirmSnapByMap 0 (0|1), mapDriftByMajority 0 (0|1)
 # Mapping.* (optional, defaults): baIterationsFirst 5, baIterationsSecond 10,
 #   covisibleKeyframes 10, keyframeRedundancy 0.9, bundleAdjustmentLag 2, fuseCorrectedWindow 1 (0|1),
 #   confirmCorrectionByOldMap 1 (0|1)

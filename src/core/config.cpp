@@ -239,6 +239,8 @@ void SystemConfig::Check() const {
   }
   if (tracking.confirm_snap_by_map != 0 && tracking.confirm_snap_by_map != 1)
     bad("Tracking.confirmSnapByMap", "must be 0 or 1");
+  if (tracking.map_drift_by_majority != 0 && tracking.map_drift_by_majority != 1)
+    bad("Tracking.mapDriftByMajority", "must be 0 or 1");
   if (tracking.min_tracked_points < 3) bad("Tracking.minTracked", "must be at least 3");
   if (tracking.max_frames_between_keyframes < 0) bad("Tracking.maxFrames", "must be >= 0");
   if (mapping.ba_iterations_first < 0) bad("Mapping.baIterationsFirst", "must be >= 0");

@@ -619,11 +619,15 @@ Tracker::ObjectPointCheck Tracker::CheckObjectPoints(const Frame& frame,
       out.agreeing = to_matches(check.Agreeing(consensus, frame.cam_from_world, pairs));
       // Drift when the frame's pose explains fewer than half of them (as mapping's fusion decides).
       out.drift = 2 * out.agreeing.size() < out.consensus.size();
+      size_t seen_by_last_keyframe = 0;
       for (size_t m : out.consensus) {
-        for (const auto& [kf, index] : matches[m].second->observations)
-          out.newest_observer = std::max(out.newest_observer, kf->id);
+        int64_t newest = -1;
+        for (const auto& [kf, index] : matches[m].second->observations) newest = std::max(newest, kf->id);
+        out.newest_observer = std::max(out.newest_observer, newest);
+        if (last_keyframe_ && newest >= last_keyframe_->id) ++seen_by_last_keyframe;
       }
       out.map_drifted = out.drift && last_keyframe_ && out.newest_observer < last_keyframe_->id;
+      out.mostly_old = out.drift && last_keyframe_ && 2 * seen_by_last_keyframe < out.consensus.size();
       spdlog::debug("frame {}: {} object-guided candidates, pose consensus {}, {} agree with the frame's pose",
                     frame.id, pairs.size(), out.consensus.size(), out.agreeing.size());
       return out;
@@ -861,13 +865,19 @@ bool Tracker::TrackLocalMap(Frame& frame) {
     const ObjectPointCheck check = CheckObjectPoints(frame, object_matches_);
     objects_decided = check.decided;
     const bool odometry_only = !object_guide_->FusesInMapping();
-    if (check.map_drifted) {
-      // The recent map has drifted from the old one: a keyframe, so that mapping moves it back
-      // (F, M), or so that the frame's new pose on the old map anchors one (O).
+    // The recent map has drifted from the old one: a keyframe, so that mapping moves it back
+    // (F), or so that the frame's new pose on the old map anchors one (O). With mapping to correct
+    // it, that is so as soon as most of the old points are out of the recent map
+    // (Tracking.mapDriftByMajority): a few of them fused into a drifted recent map do not make it
+    // the frame's error. Such a frame snapped as often wrongly as rightly, and no vote of the map
+    // on the snap told the two apart; mapping's vote on a correction does (README, session 21).
+    const bool by_majority = !odometry_only && config_.tracking.map_drift_by_majority;
+    const bool map_drift = by_majority ? check.mostly_old : check.map_drifted;
+    if (map_drift) {
       frame.object_drift = true;
       ++guided_stats_.drift_frames;
     }
-    const bool snap = check.drift && (odometry_only || !check.map_drifted);
+    const bool snap = check.drift && (odometry_only || !map_drift);
     if (snap && (!config_.tracking.confirm_snap_by_map || MapConfirmsSnap(frame, check))) {
       SnapToObjectPoints(frame, check);
     } else if (snap) {

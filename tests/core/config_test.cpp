@@ -282,6 +282,7 @@ TEST(SystemConfig, InvalidValuesInTheFileAreRejectedByName) {
       {"Tracking.shutterTranslation: 2\n", "Tracking.shutterTranslation"},
       {"Tracking.descriptorFallback: 2\n", "Tracking.descriptorFallback"},
       {"Tracking.confirmSnapByMap: 2\n", "Tracking.confirmSnapByMap"},
+      {"Tracking.mapDriftByMajority: 2\n", "Tracking.mapDriftByMajority"},
       {"Mapping.fuseCorrectedWindow: 2\n", "Mapping.fuseCorrectedWindow"},
       {"Mapping.confirmCorrectionByOldMap: 2\n", "Mapping.confirmCorrectionByOldMap"},
       // Each in range, together a sub-pixel top level (resize asserted).

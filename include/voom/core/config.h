@@ -91,6 +91,14 @@ struct TrackingOptions {
   // from the wrong ones (README, session 21: it confirms 13 of 23 snaps that helped, 4 of 12 that
   // hurt), and the real medians move by no more than their noise.
   int confirm_snap_by_map = 0;
+  // Tracking.mapDriftByMajority: 1 = with mapping to correct drift (objects full), the objects'
+  // old points show the map's drift, not the frame's, as soon as most of them are unseen by the
+  // last keyframe: the frame keeps its pose and asks for a keyframe, whose correction mapping
+  // checks against the old map, instead of snapping. 0 = only when none of them is seen by the
+  // last keyframe. Off by default: on the 0_150 ping-pong it lowers F's mean 0.91x (7 runs
+  // better, 3 worse), but on the chunks the snaps it removes were right ones (7 runs worse by
+  // 0.1-0.6 mm, 1 better), and the 0_400 ping-pong is not measured yet (README, session 21).
+  int map_drift_by_majority = 0;
 
   template <class V> void Visit(V&& v) {
     v("Tracking.matchThHigh", match_threshold_high, false);
@@ -111,6 +119,7 @@ struct TrackingOptions {
     v("Tracking.shutterTranslation", shutter_translation, false);
     v("Tracking.descriptorFallback", descriptor_fallback, false);
     v("Tracking.confirmSnapByMap", confirm_snap_by_map, false);
+    v("Tracking.mapDriftByMajority", map_drift_by_majority, false);
   }
 };
 

@@ -147,6 +147,8 @@ class Tracker {
     // Drift of the map, not only of the frame: the newest keyframe observing the agreeing old
     // points is older than the last keyframe (the keyframes since then are the drifted copy).
     bool map_drifted = false;
+    // Most of the agreeing old points (not one) are unseen by the last keyframe.
+    bool mostly_old = false;
     int64_t newest_observer = -1;  // of the agreeing old points
     Rigid3 cam_from_world;  // the pose they agree on (decided only)
     std::vector<size_t> consensus, agreeing;  // indices into the matches
