@@ -867,10 +867,10 @@ bool Tracker::TrackLocalMap(Frame& frame) {
     const bool odometry_only = !object_guide_->FusesInMapping();
     // The recent map has drifted from the old one: a keyframe, so that mapping moves it back
     // (F), or so that the frame's new pose on the old map anchors one (O). With mapping to correct
-    // it, that is so as soon as most of the old points are out of the recent map
-    // (Tracking.mapDriftByMajority): a few of them fused into a drifted recent map do not make it
-    // the frame's error. Such a frame snapped as often wrongly as rightly, and no vote of the map
-    // on the snap told the two apart; mapping's vote on a correction does (README, session 21).
+    // it and Tracking.mapDriftByMajority on, that is so as soon as most of the old points are out
+    // of the recent map: a few of them fused into a drifted recent map do not make it the frame's
+    // error, and no vote of the map on a snap told right snaps from wrong ones, while mapping's
+    // vote on a correction does (README, session 21).
     const bool by_majority = !odometry_only && config_.tracking.map_drift_by_majority;
     const bool map_drift = by_majority ? check.mostly_old : check.map_drifted;
     if (map_drift) {
