@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "support/feature_views.h"
 #include "voom/features/frame_features.h"
 #include "voom/features/orb_extractor.h"
 #include "voom/map/map.h"
@@ -55,31 +56,8 @@ Descriptor FlipBits(Descriptor d, int bits, std::mt19937& rng) {
   return d;
 }
 
-// A 640 x 480 image's bounds and keypoint grid, for the projection searches.
-void SetGrid(FrameFeatures& f) {
-  f.bounds = ImageBounds{0, 640, 0, 480};
-  f.grid = FeatureGrid(f.bounds, f.keypoints_undistorted);
-}
-
-// Features of a view of `points` (world) from `cam_from_world_true`, one keypoint each,
-// plus `extra` keypoints appended later by the caller.
-FrameFeatures View(const std::vector<Eigen::Vector3d>& points, const std::vector<Descriptor>& descriptors,
-                   const Rigid3& cam_from_world_true, const PinholeCamera& camera) {
-  FrameFeatures f;
-  f.scales = ScalePyramid::Make(8, 1.2);
-  for (size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Vector3d pc = cam_from_world_true * points[i];
-    const Eigen::Vector2d uv = camera.ProjectUndistorted(pc);
-    cv::KeyPoint kp(float(uv.x()), float(uv.y()), 31, -1, 0, 0);
-    f.keypoints.push_back(kp);
-    f.keypoints_undistorted.push_back(kp);
-    f.descriptors.push_back(descriptors[i]);
-    f.depth.push_back(float(pc.z()));
-    f.u_right.push_back(float(uv.x() - 40.0 / pc.z()));
-  }
-  SetGrid(f);
-  return f;
-}
+using test::SetGrid;
+using test::View;
 
 struct Scene {
   Map map;

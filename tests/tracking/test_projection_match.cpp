@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "support/feature_views.h"
 #include "voom/features/frame_features.h"
 #include "voom/map/map.h"
 #include "voom/tracking/projection_match.h"
@@ -31,25 +32,10 @@ ProjectionFusionParams Params() {
   return ProjectionFusionParams::FromTracking(Camera(), ProjectionIntrinsics::From(Camera(), 40.0), tracking);
 }
 
-// One keypoint per point, seen from `cam_from_world` (level 0, depth, u_right = u - 40 / z).
+// The views' keypoints (support/feature_views.h) with this camera.
 FrameFeatures View(const std::vector<Eigen::Vector3d>& points, const std::vector<Descriptor>& descriptors,
                    const Rigid3& cam_from_world) {
-  const PinholeCamera camera = Camera();
-  FrameFeatures f;
-  f.scales = ScalePyramid::Make(8, 1.2);
-  for (size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Vector3d pc = cam_from_world * points[i];
-    const Eigen::Vector2d uv = camera.ProjectUndistorted(pc);
-    cv::KeyPoint kp(float(uv.x()), float(uv.y()), 31, -1, 0, 0);
-    f.keypoints.push_back(kp);
-    f.keypoints_undistorted.push_back(kp);
-    f.descriptors.push_back(descriptors[i]);
-    f.depth.push_back(float(pc.z()));
-    f.u_right.push_back(float(uv.x() - 40.0 / pc.z()));
-  }
-  f.bounds = ImageBounds{0, 640, 0, 480};
-  f.grid = FeatureGrid(f.bounds, f.keypoints_undistorted);
-  return f;
+  return test::View(points, descriptors, cam_from_world, Camera());
 }
 
 struct Scene {
